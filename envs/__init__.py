@@ -1,0 +1,37 @@
+"""The paper's environments as Gymnasium ids, registered on ``import a2d_envs``.
+
+``a2d_envs`` depends on Gymnasium and NumPy only; it imports nothing of ``sb3_a2d``.
+"""
+
+from gymnasium.envs.registration import register
+
+from a2d_envs.gridworlds import (
+    FrozenLakeEnv,
+    GridWorldEnv,
+    TigerDoor1Env,
+    TigerDoor2Env,
+    TigerDoor3Env,
+    TigerDoorEnv,
+)
+
+GRIDWORLD_IDS = {
+    "a2d_envs/FrozenLake-v0": "a2d_envs.gridworlds:FrozenLakeEnv",
+    "a2d_envs/TigerDoor-v0": "a2d_envs.gridworlds:TigerDoorEnv",
+    "a2d_envs/TigerDoor1-v0": "a2d_envs.gridworlds:TigerDoor1Env",
+    "a2d_envs/TigerDoor2-v0": "a2d_envs.gridworlds:TigerDoor2Env",
+    "a2d_envs/TigerDoor3-v0": "a2d_envs.gridworlds:TigerDoor3Env",
+}
+
+for _env_id, _entry_point in GRIDWORLD_IDS.items():
+    # The envs truncate at their own ``max_steps`` kwarg, so no TimeLimit wrapper is added
+    register(id=_env_id, entry_point=_entry_point)
+
+__all__ = [
+    "GRIDWORLD_IDS",
+    "FrozenLakeEnv",
+    "GridWorldEnv",
+    "TigerDoor1Env",
+    "TigerDoor2Env",
+    "TigerDoor3Env",
+    "TigerDoorEnv",
+]

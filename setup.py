@@ -1,0 +1,46 @@
+import os
+
+from setuptools import setup
+
+with open(os.path.join("sb3_a2d", "version.txt")) as file_handler:
+    __version__ = file_handler.read().strip()
+
+with open("README.md", encoding="utf-8") as file_handler:
+    long_description = file_handler.read()
+
+extras_zoo = ["rl-zoo3>=2.9", "optuna>=3.0", "requests"]
+extras_driving = ["highway-env>=1.10"]
+extras_plots = ["matplotlib", "pandas"]
+extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard"]
+
+setup(
+    name="sb3-a2d",
+    version=__version__,
+    description="A2D (adaptive asymmetric DAgger) for Stable-Baselines3",
+    long_description=long_description,
+    long_description_content_type="text/markdown",
+    license="MIT",
+    packages=["sb3_a2d", "a2d_envs"],
+    package_dir={"sb3_a2d": "sb3_a2d", "a2d_envs": "envs"},
+    package_data={"sb3_a2d": ["version.txt", "py.typed"]},
+    python_requires=">=3.9",
+    install_requires=[
+        "stable-baselines3>=2.9",
+        "sb3-contrib>=2.9",
+        "gymnasium>=1.0",
+        "torch>=2.3",
+        "numpy",
+    ],
+    extras_require={
+        "zoo": extras_zoo,
+        "driving": extras_driving,
+        "plots": extras_plots,
+        "tests": extras_tests,
+        "all": extras_zoo + extras_driving + extras_plots + extras_tests,
+    },
+    classifiers=[
+        "License :: OSI Approved :: MIT License",
+        "Programming Language :: Python :: 3",
+        "Topic :: Scientific/Engineering :: Artificial Intelligence",
+    ],
+)
