@@ -1,0 +1,133 @@
+from collections.abc import Generator
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import DictRolloutBuffer
+from stable_baselines3.common.type_aliases import TensorDict
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+
+
+class A2DRolloutBuffer(DictRolloutBuffer):
+    """Dict rollout buffer for transitions gathered under the mixture ``pi_beta = beta pi_theta + (1 - beta) pi_psi``.
+
+    Besides what ``DictRolloutBuffer`` keeps (with ``values`` = V_beta and ``log_probs`` = log pi_beta, so that
+    GAE runs on the mixture's value), it stores the expert's and the trainee's log-probabilities of the action
+    taken and their own value estimates V_theta(s) and V_psi(b).
+
+    :param buffer_size: Number of steps per environment
+    :param observation_space: Dict observation space (the union of expert and trainee keys)
+    :param action_space: Action space
+    :param device: PyTorch device
+    :param gae_lambda: Factor for trade-off of bias vs variance for Generalized Advantage Estimator
+    :param gamma: Discount factor
+    :param n_envs: Number of parallel environments
+    """
+
+    expert_log_probs: np.ndarray
+    trainee_log_probs: np.ndarray
+    expert_values: np.ndarray
+    trainee_values: np.ndarray
+
+    _extra_fields = ("expert_log_probs", "trainee_log_probs", "expert_values", "trainee_values")
+
+    def reset(self) -> None:
+        for name in self._extra_fields:
+            setattr(self, name, np.zeros((self.buffer_size, self.n_envs), dtype=np.float32))
+        super().reset()
+
+    def add(  # type: ignore[override]
+        self,
+        *args,
+        expert_log_prob: th.Tensor,
+        trainee_log_prob: th.Tensor,
+        expert_value: th.Tensor,
+        trainee_value: th.Tensor,
+        **kwargs,
+    ) -> None:
+        """
+        Same arguments as ``DictRolloutBuffer.add`` (``value`` = V_beta, ``log_prob`` = log pi_beta), plus:
+
+        :param expert_log_prob: log pi_theta(a | s) of the action taken
+        :param trainee_log_prob: log pi_psi(a | b) of the action taken
+        :param expert_value: V_theta(s)
+        :param trainee_value: V_psi(b)
+        """
+        self.expert_log_probs[self.pos] = expert_log_prob.cpu().numpy().flatten()
+        self.trainee_log_probs[self.pos] = trainee_log_prob.cpu().numpy().flatten()
+        self.expert_values[self.pos] = expert_value.cpu().numpy().flatten()
+        self.trainee_values[self.pos] = trainee_value.cpu().numpy().flatten()
+        super().add(*args, **kwargs)
+
+    def get(self, batch_size: int | None = None) -> Generator[A2DRolloutBufferSamples, None, None]:  # type: ignore[override]
+        if not self.generator_ready:
+            for name in self._extra_fields:
+                setattr(self, name, self.swap_and_flatten(getattr(self, name)))
+        # The parent flattens its own fields on the first call and yields minibatches via ``_get_samples``
+        yield from super().get(batch_size)  # type: ignore[misc]
+
+    def _get_samples(  # type: ignore[override]
+        self,
+        batch_inds: np.ndarray,
+        env: VecNormalize | None = None,
+    ) -> A2DRolloutBufferSamples:
+        samples = super()._get_samples(batch_inds, env)
+        return A2DRolloutBufferSamples(
+            *samples,
+            expert_log_prob=self.to_torch(self.expert_log_probs[batch_inds].flatten()),
+            trainee_log_prob=self.to_torch(self.trainee_log_probs[batch_inds].flatten()),
+            expert_values=self.to_torch(self.expert_values[batch_inds].flatten()),
+            trainee_values=self.to_torch(self.trainee_values[batch_inds].flatten()),
+        )
+
+
+class ImitationBuffer:
+    """The imitation buffer D of A2D/DAgger: a FIFO of observations, without labels.
+
+    Labels are recomputed from the current expert whenever D is used, so only observations are kept (each key in
+    its own dtype: uint8 images stay uint8).
+
+    :param buffer_size: Maximum number of observations kept; the oldest are overwritten first
+    :param observation_space: Dict observation space of the stored keys
+    :param device: PyTorch device of the sampled tensors
+    """
+
+    def __init__(self, buffer_size: int, observation_space: spaces.Dict, device: th.device | str = "cpu") -> None:
+        if buffer_size < 1:
+            raise ValueError(f"The imitation buffer size must be a positive integer, got {buffer_size}")
+        self.buffer_size = buffer_size
+        self.observation_space = observation_space
+        self.device = th.device(device)
+        self.observations = {
+            key: np.zeros((buffer_size, *space.shape), dtype=space.dtype)  # type: ignore[misc]
+            for key, space in observation_space.spaces.items()
+        }
+        self.pos = 0
+        self.full = False
+
+    def size(self) -> int:
+        """Number of observations held."""
+        return self.buffer_size if self.full else self.pos
+
+    def add(self, observations: dict[str, np.ndarray]) -> None:
+        """Append a batch of observations (first axis: batch), overwriting the oldest ones once full."""
+        n_new = len(next(iter(observations.values())))
+        # Only the newest ``buffer_size`` observations of a large batch can survive
+        first = max(0, n_new - self.buffer_size)
+        indices = (self.pos + np.arange(first, n_new)) % self.buffer_size
+        for key, storage in self.observations.items():
+            storage[indices] = observations[key][first:]
+        if self.pos + n_new >= self.buffer_size:
+            self.full = True
+        self.pos = (self.pos + n_new) % self.buffer_size
+
+    def get(self, batch_size: int | None = None, shuffle: bool = True) -> Generator[TensorDict, None, None]:
+        """Yield the held observations as tensor dicts in minibatches (one pass over D)."""
+        size = self.size()
+        indices = np.random.permutation(size) if shuffle else np.arange(size)
+        batch_size = size if batch_size is None else batch_size
+        for start in range(0, size, batch_size):
+            batch = indices[start : start + batch_size]
+            yield {key: th.as_tensor(storage[batch], device=self.device) for key, storage in self.observations.items()}

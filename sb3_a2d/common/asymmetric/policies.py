@@ -1,0 +1,204 @@
+"""Policies whose parts read different keys of a Dict observation: an expert on the privileged keys, a trainee on
+the deployable ones."""
+
+import importlib
+from collections.abc import Sequence
+from typing import Any, Optional, Union
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.distributions import Distribution
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy, MultiInputActorCriticPolicy
+from stable_baselines3.common.preprocessing import get_action_dim, preprocess_obs
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, create_mlp
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+
+def sub_space(observation_space: spaces.Dict, keys: Sequence[str]) -> spaces.Dict:
+    """The Dict space holding only ``keys`` of ``observation_space``, in the given order."""
+    return spaces.Dict({key: observation_space[key] for key in keys})
+
+
+def select_keys(observation: dict[str, Any], keys: Sequence[str], who: str = "policy") -> dict[str, Any]:
+    """The sub-dict of ``observation`` with ``keys``; a clear error names any key that is missing."""
+    missing = [key for key in keys if key not in observation]
+    if missing:
+        raise ValueError(
+            f"The {who} reads the observation keys {list(keys)}, but {missing} are missing from the observation "
+            f"(it has {list(observation)}). Pass a dict that holds at least these keys."
+        )
+    return {key: observation[key] for key in keys}
+
+
+def import_class(path_or_class: Union[str, type]) -> type:
+    """Resolve ``"package.module.Class"`` to the class (rl-zoo passes classes in YAML files as strings)."""
+    if not isinstance(path_or_class, str):
+        return path_or_class
+    module_name, _, class_name = path_or_class.rpartition(".")
+    if not module_name:
+        raise ValueError(f"Expected a class or a dotted path such as 'package.module.Class', got {path_or_class!r}")
+    return getattr(importlib.import_module(module_name), class_name)
+
+
+def actor_parameters(policy: ActorCriticPolicy) -> list[nn.Parameter]:
+    """The parameters of an ``ActorCriticPolicy`` that shape its action distribution (value head excluded).
+
+    A features extractor shared with the value function is included: the actor depends on it.
+    """
+    modules = [policy.pi_features_extractor, policy.mlp_extractor.policy_net, policy.action_net]
+    params = {id(param): param for module in modules for param in module.parameters()}
+    if hasattr(policy, "log_std"):
+        params[id(policy.log_std)] = policy.log_std
+    return list(params.values())
+
+
+class TraineeQNetwork(nn.Module):
+    """Q(b, a) of the trainee, on the trainee's keys only (appendix "Estimating the Q Function").
+
+    For ``Discrete`` actions the network outputs one value per action (as DQN does); for ``Box`` actions the action
+    is appended to the features and the network outputs one value.
+
+    :param observation_space: The trainee's Dict observation space
+    :param action_space: Discrete or Box action space
+    :param net_arch: Hidden layer sizes
+    :param activation_fn: Activation function
+    :param features_extractor_class: Features extractor for the Dict observation
+    :param features_extractor_kwargs: Its keyword arguments
+    :param normalize_images: Whether to divide uint8 images by 255
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        net_arch: Sequence[int] = (64, 64),
+        activation_fn: type[nn.Module] = nn.Tanh,
+        features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
+        features_extractor_kwargs: Optional[dict[str, Any]] = None,
+        normalize_images: bool = True,
+    ) -> None:
+        super().__init__()
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.normalize_images = normalize_images
+        self.features_extractor = features_extractor_class(observation_space, **(features_extractor_kwargs or {}))
+        self.discrete = isinstance(action_space, spaces.Discrete)
+        features_dim = self.features_extractor.features_dim
+        if self.discrete:
+            input_dim, output_dim = features_dim, int(action_space.n)  # type: ignore[attr-defined]
+        else:
+            input_dim, output_dim = features_dim + get_action_dim(action_space), 1
+        self.q_net = nn.Sequential(*create_mlp(input_dim, output_dim, list(net_arch), activation_fn))
+
+    def forward(self, observation: PyTorchObs, actions: th.Tensor) -> th.Tensor:
+        """Q(b, a), flat, for a batch of trainee observations and actions (as stored in the rollout buffer)."""
+        features = self.features_extractor(preprocess_obs(observation, self.observation_space, self.normalize_images))
+        if self.discrete:
+            return self.q_net(features).gather(1, actions.long().reshape(-1, 1)).flatten()
+        return self.q_net(th.cat([features, actions.reshape(len(features), -1)], dim=1)).flatten()
+
+
+class A2DPolicy(BasePolicy):
+    """The two policies of A2D in one module: an expert pi_theta(a | s) and a trainee pi_psi(a | b).
+
+    Each is an SB3 ``ActorCriticPolicy`` (with its own value function) built on the sub-Dict of its keys, so the
+    trainee and its value function never see the privileged keys. Acting (``predict``) uses the trainee and needs
+    only the trainee's keys.
+
+    :param observation_space: The env's Dict observation space
+    :param action_space: Action space (Discrete or Box)
+    :param lr_schedule: Learning rate schedule of both policies' optimizers
+    :param expert_keys: Keys the expert reads
+    :param trainee_keys: Keys the trainee reads
+    :param expert_class: ``ActorCriticPolicy`` subclass of the expert (or its dotted path)
+    :param trainee_class: ``ActorCriticPolicy`` subclass of the trainee (or its dotted path)
+    :param expert_kwargs: Keyword arguments of the expert only (override the shared ones)
+    :param trainee_kwargs: Keyword arguments of the trainee only (override the shared ones)
+    :param use_q: Whether to also build the trainee's Q(b, a)
+    :param q_net_arch: Hidden layers of Q
+    :param use_sde: Must be False (kept for SB3's constructor signature)
+    :param policy_kwargs: Keyword arguments shared by expert and trainee (e.g. ``net_arch``,
+        ``features_extractor_class``); classes may be given as dotted-path strings
+    """
+
+    expert: ActorCriticPolicy
+    trainee: ActorCriticPolicy
+    trainee_q: Optional[TraineeQNetwork]
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        expert_keys: Sequence[str] = ("state",),
+        trainee_keys: Sequence[str] = ("image",),
+        expert_class: Union[str, type[ActorCriticPolicy]] = MultiInputActorCriticPolicy,
+        trainee_class: Union[str, type[ActorCriticPolicy]] = MultiInputActorCriticPolicy,
+        expert_kwargs: Optional[dict[str, Any]] = None,
+        trainee_kwargs: Optional[dict[str, Any]] = None,
+        use_q: bool = False,
+        q_net_arch: Sequence[int] = (64, 64),
+        use_sde: bool = False,
+        **policy_kwargs: Any,
+    ) -> None:
+        super().__init__(observation_space, action_space)
+        if use_sde:
+            raise ValueError("A2D does not support gSDE (use_sde=True): the mixture policy needs plain distributions.")
+        self.expert_keys = tuple(expert_keys)
+        self.trainee_keys = tuple(trainee_keys)
+        self.expert = self._build(expert_class, expert_keys, lr_schedule, policy_kwargs, expert_kwargs)
+        self.trainee = self._build(trainee_class, trainee_keys, lr_schedule, policy_kwargs, trainee_kwargs)
+        self.trainee_q = None
+        if use_q:
+            kwargs = {**policy_kwargs, **(trainee_kwargs or {})}
+            self.trainee_q = TraineeQNetwork(
+                sub_space(observation_space, trainee_keys),
+                action_space,
+                net_arch=q_net_arch,
+                activation_fn=import_class(kwargs.get("activation_fn", nn.Tanh)),
+                features_extractor_class=import_class(kwargs.get("features_extractor_class", CombinedExtractor)),
+                features_extractor_kwargs=kwargs.get("features_extractor_kwargs"),
+                normalize_images=kwargs.get("normalize_images", True),
+            )
+
+    def _build(
+        self,
+        policy_class: Union[str, type[ActorCriticPolicy]],
+        keys: Sequence[str],
+        lr_schedule: Schedule,
+        shared_kwargs: dict[str, Any],
+        own_kwargs: Optional[dict[str, Any]],
+    ) -> ActorCriticPolicy:
+        kwargs = {**shared_kwargs, **(own_kwargs or {})}
+        for name in ("features_extractor_class", "activation_fn", "optimizer_class"):
+            if name in kwargs:
+                kwargs[name] = import_class(kwargs[name])
+        policy_class = import_class(policy_class)
+        return policy_class(sub_space(self.observation_space, keys), self.action_space, lr_schedule, **kwargs)
+
+    def forward(self, *args, **kwargs):
+        raise NotImplementedError("Call A2DPolicy.expert or A2DPolicy.trainee: the mixture has no single forward pass.")
+
+    def expert_observation(self, observation: PyTorchObs) -> PyTorchObs:
+        return select_keys(observation, self.expert_keys, who="expert")  # type: ignore[arg-type]
+
+    def trainee_observation(self, observation: PyTorchObs) -> PyTorchObs:
+        return select_keys(observation, self.trainee_keys, who="trainee")  # type: ignore[arg-type]
+
+    def expert_distribution(self, observation: PyTorchObs) -> Distribution:
+        """pi_theta(. | s) on a (full or expert-only) tensor observation."""
+        return self.expert.get_distribution(self.expert_observation(observation))
+
+    def trainee_distribution(self, observation: PyTorchObs) -> Distribution:
+        """pi_psi(. | b) on a (full or trainee-only) tensor observation."""
+        return self.trainee.get_distribution(self.trainee_observation(observation))
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        # Acting is the trainee's job: it is what gets deployed
+        return self.trainee._predict(self.trainee_observation(observation), deterministic)
+
+    def predict_expert(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        """``predict`` with the expert (needs the expert's keys), e.g. to evaluate it."""
+        return self.expert.predict(select_keys(observation, self.expert_keys, who="expert"), state, episode_start, deterministic)
+

@@ -1,0 +1,23 @@
+from typing import NamedTuple
+
+import torch as th
+from stable_baselines3.common.type_aliases import TensorDict
+
+
+class A2DRolloutBufferSamples(NamedTuple):
+    """A minibatch of transitions gathered under the mixture policy pi_beta.
+
+    ``old_values`` and ``old_log_prob`` are the mixture's (V_beta and log pi_beta), as GAE and the importance
+    weights need them; the expert's and trainee's own quantities are kept beside them.
+    """
+
+    observations: TensorDict
+    actions: th.Tensor
+    old_values: th.Tensor
+    old_log_prob: th.Tensor
+    advantages: th.Tensor
+    returns: th.Tensor
+    expert_log_prob: th.Tensor
+    trainee_log_prob: th.Tensor
+    expert_values: th.Tensor
+    trainee_values: th.Tensor
