@@ -293,6 +293,10 @@ class A2D(OnPolicyAlgorithm):
             )
 
     def _setup_model(self) -> None:
+        # A saved model stores its tuples as lists
+        self.expert_keys, self.trainee_keys = tuple(self.expert_keys), tuple(self.trainee_keys)
+        if self.privileged_keys is not None:
+            self.privileged_keys = tuple(self.privileged_keys)
         self._validate()
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)

@@ -1,0 +1,106 @@
+"""Learning targets of A2D on the gridworlds (issue "The A2D algorithm"), measured at the END of the budget.
+
+Each (env, trainee view, seed) run trains ``A2D`` with its defaults and then evaluates the stochastic trainee and
+expert over ``--eval-episodes`` episodes. Results go to a JSON-lines file, one line per run; finished runs are
+skipped, so the script can be stopped and resumed (``--workers`` runs in parallel processes).
+
+    python benchmarks/learning.py --envs TigerDoor FrozenLake --trainee-keys compact --seeds 0 1 2 --budget 200000
+"""
+
+import argparse
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+TARGETS = {"TigerDoor": 1.7, "FrozenLake": 3.7}
+
+
+def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int, extra: dict) -> dict:
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.env_util import make_vec_env
+
+    import a2d_envs  # noqa: F401
+    from sb3_a2d import A2D
+
+    th.set_num_threads(1)
+    env_id = f"a2d_envs/{env_name}-v0"
+    keys = ("state", trainee_key)
+    env = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs={"observation_keys": keys})
+    model = A2D("MultiInputPolicy", env, trainee_keys=(trainee_key,), seed=seed, **extra)
+    start = time.time()
+    model.learn(budget)
+    train_seconds = time.time() - start
+    eval_env = make_vec_env(env_id, n_envs=8, seed=seed + 1000, env_kwargs={"observation_keys": keys})
+    trainee_return, _ = evaluate_policy(model, eval_env, n_eval_episodes=eval_episodes, deterministic=False)
+    trainee_det, _ = evaluate_policy(model, eval_env, n_eval_episodes=50, deterministic=True)
+
+    class Expert:
+        def predict(self, obs, state=None, episode_start=None, deterministic=False):
+            return model.predict_expert(obs, state, episode_start, deterministic)
+
+    expert_return, _ = evaluate_policy(Expert(), eval_env, n_eval_episodes=eval_episodes, deterministic=False)
+    return {
+        "env": env_name,
+        "trainee_key": trainee_key,
+        "seed": seed,
+        "budget": budget,
+        "extra": extra,
+        "trainee_return": float(trainee_return),
+        "trainee_deterministic_return": float(trainee_det),
+        "expert_return": float(expert_return),
+        "divergence": float(model.divergence),
+        "train_seconds": round(train_seconds, 1),
+        "steps_per_second": round(budget / train_seconds, 1),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--envs", nargs="+", default=["TigerDoor", "FrozenLake"], choices=sorted(TARGETS))
+    parser.add_argument("--trainee-keys", nargs="+", default=["compact"], choices=["compact", "image"])
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    parser.add_argument("--budget", type=int, default=200_000)
+    parser.add_argument("--eval-episodes", type=int, default=500)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--extra", type=json.loads, default={}, help="JSON dict of extra A2D arguments")
+    parser.add_argument("--out", default="benchmarks/results/learning.jsonl")
+    args = parser.parse_args()
+
+    done = set()
+    if os.path.exists(args.out):
+        with open(args.out) as file:
+            for line in file:
+                row = json.loads(line)
+                done.add((row["env"], row["trainee_key"], row["seed"], row["budget"], json.dumps(row["extra"], sort_keys=True)))
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    extra_key = json.dumps(args.extra, sort_keys=True)
+    todo = [
+        (env, key, seed)
+        for env in args.envs
+        for key in args.trainee_keys
+        for seed in args.seeds
+        if (env, key, seed, args.budget, extra_key) not in done
+    ]
+    print(f"{len(todo)} runs to do, {len(done)} already in {args.out}")
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        futures = [pool.submit(run_one, env, key, seed, args.budget, args.eval_episodes, args.extra) for env, key, seed in todo]
+        for future in futures:
+            row = future.result()
+            with open(args.out, "a") as file:
+                file.write(json.dumps(row) + "\n")
+            target = TARGETS[row["env"]]
+            verdict = "ok" if row["trainee_return"] >= target else "BELOW TARGET"
+            print(
+                f"{row['env']:<10} {row['trainee_key']:<8} seed {row['seed']}: trainee {row['trainee_return']:7.2f} "
+                f"(target >= {target}, {verdict}), deterministic {row['trainee_deterministic_return']:7.2f}, "
+                f"expert {row['expert_return']:7.2f}, F {row['divergence']:.4f}, "
+                f"{row['steps_per_second']:.0f} steps/s",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,463 @@
+"""Tests of the A2D algorithm: the estimator, the buffers, the schedule, the API, save/load and bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import kl_divergence
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.utils import obs_as_tensor
+from stable_baselines3.common.vec_env import VecNormalize
+
+import a2d_envs  # noqa: F401
+from sb3_a2d import A2D
+from sb3_a2d.a2d.a2d import mixture_log_prob
+from sb3_a2d.common.asymmetric.buffers import ImitationBuffer
+from sb3_a2d.common.asymmetric.policies import actor_parameters
+from tests.dict_envs import TargetReachEnv
+
+COMPACT = dict(trainee_keys=("compact",), n_steps=64, batch_size=32, n_epochs=2, imitation_buffer_size=256)
+
+
+def tiger_door(keys=("state", "compact")):
+    return gym.make("a2d_envs/TigerDoor-v0", observation_keys=keys)
+
+
+def sharpen(policy, seed: int = 0) -> None:
+    """Give a freshly initialised (near-uniform) policy confident, state-dependent action probabilities."""
+    generator = th.Generator().manual_seed(seed)
+    with th.no_grad():
+        policy.action_net.weight.copy_(th.randn(policy.action_net.weight.shape, generator=generator) * 3)
+
+
+def fresh_rollout(model: A2D) -> None:
+    """Fill the rollout buffer and D with one iteration's data, without training."""
+    _, callback = model._setup_learn(model.n_steps * model.n_envs, None)
+    assert model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
+
+
+# ----- the estimator -----
+
+
+@pytest.mark.parametrize("beta", [0.0, 0.3, 1.0])
+def test_mixture_log_prob(beta):
+    expert = th.log(th.tensor([0.7, 0.1, 0.25]))
+    trainee = th.log(th.tensor([0.2, 0.6, 0.25]))
+    expected = np.log(beta * np.exp(expert.numpy()) + (1 - beta) * np.exp(trainee.numpy()))
+    np.testing.assert_allclose(mixture_log_prob(expert, trainee, beta).numpy(), expected, rtol=1e-6)
+
+
+@pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
+def test_gradient_identity(expert_update):
+    """At theta = theta_old the expert's loss gradient is the A2D estimator, computed here by hand."""
+    model = A2D(
+        "MultiInputPolicy",
+        tiger_door(),
+        expert_update=expert_update,
+        beta=0.3,
+        max_importance_weight=None,
+        seed=0,
+        **COMPACT,
+    )
+    sharpen(model.expert)
+    fresh_rollout(model)
+    buffer = model.rollout_buffer
+    # By hand, from the stored numpy arrays: w = pi_theta_old / pi_beta, and A
+    weights = np.exp(buffer.expert_log_probs - buffer.log_probs).flatten()
+    advantages = buffer.advantages.flatten()
+    assert weights.std() > 0.05, "beta = 0.3 should give non-trivial importance weights"
+
+    batch = next(buffer.get(batch_size=None))
+    params = actor_parameters(model.expert)
+    obs = model.policy.expert_observation(batch.observations)
+    log_prob = model.expert.get_distribution(obs).log_prob(batch.actions.long().flatten())
+    loss, _ = model.expert_policy_loss(batch, log_prob)
+    autograd = th.autograd.grad(loss, params, retain_graph=True)
+
+    # Per-sample grad log pi_theta(a_i | s_i), weighted with the hand-made coefficients
+    batch_weights = np.exp(batch.expert_log_prob.numpy() - batch.old_log_prob.numpy())
+    np.testing.assert_allclose(np.sort(batch_weights), np.sort(weights), rtol=1e-5)
+    raw = batch.advantages.numpy().astype(np.float64)
+    normalized = (raw - raw.mean()) / (max(raw.std(ddof=1), model.advantage_std_floor) + 1e-8)
+    coefficients = th.as_tensor(batch_weights * normalized, dtype=th.float32)
+    n = len(coefficients)
+    by_hand = [th.zeros_like(param) for param in params]
+    for i in range(n):
+        grads = th.autograd.grad(log_prob[i], params, retain_graph=True)
+        for total, grad in zip(by_hand, grads):
+            total -= coefficients[i] * grad / n
+    for auto, hand in zip(autograd, by_hand):
+        assert auto.abs().max() > 1e-2  # a real gradient, not zeros
+        np.testing.assert_allclose(auto.numpy(), hand.numpy(), atol=1e-5)
+    # and the advantages in the batch are the buffer's
+    np.testing.assert_allclose(np.sort(batch.advantages.numpy()), np.sort(advantages), rtol=1e-6)
+
+
+def test_ppo_at_beta_one_is_ppo():
+    """With beta = 1 the importance weights are exactly 1, so the expert's loss is PPO's clipped surrogate."""
+    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, seed=0, **COMPACT)
+    fresh_rollout(model)
+    np.testing.assert_allclose(model.rollout_buffer.log_probs, model.rollout_buffer.expert_log_probs)
+    batch = next(model.rollout_buffer.get(batch_size=None))
+    np.testing.assert_allclose(model.importance_weights(batch).numpy(), 1.0, rtol=1e-6)
+
+
+def test_trpo_step_respects_trust_region():
+    model = A2D("MultiInputPolicy", tiger_door(), expert_update="trpo", beta=0.5, trust_region_kl=0.005, seed=0, **COMPACT)
+    fresh_rollout(model)
+    batch = next(model.rollout_buffer.get(batch_size=None))
+    obs = model.policy.expert_observation(batch.observations)
+    with th.no_grad():
+        before = model.expert.get_distribution(obs).distribution.probs.clone()
+    model.train()
+    with th.no_grad():
+        after = model.expert.get_distribution(obs).distribution.probs
+    kl = (before * (before.log() - after.log())).sum(-1).mean().item()
+    assert 0.0 < kl < 0.005 * 1.01
+    assert model.logger.name_to_value["train/is_line_search_success"] == 1.0
+
+
+def test_importance_weights_are_truncated():
+    model = A2D("MultiInputPolicy", tiger_door(), beta=0.5, max_importance_weight=1.2, seed=0, **COMPACT)
+    sharpen(model.expert)
+    fresh_rollout(model)
+    batch = next(model.rollout_buffer.get(batch_size=None))
+    raw = th.exp(batch.expert_log_prob - batch.old_log_prob)
+    assert raw.max() > 1.2  # the expert's favourite actions are under-sampled by the mixture
+    weights = model.importance_weights(batch)
+    assert weights.max().item() == pytest.approx(1.2)
+    np.testing.assert_allclose(weights.numpy(), np.minimum(raw.numpy(), 1.2), rtol=1e-6)
+
+
+# ----- buffers -----
+
+
+def test_rollout_buffer_contents():
+    beta = 0.3
+    model = A2D("MultiInputPolicy", tiger_door(), beta=beta, seed=1, **COMPACT)
+    sharpen(model.expert)
+    fresh_rollout(model)
+    buffer = model.rollout_buffer
+    np.testing.assert_allclose(
+        buffer.log_probs,
+        mixture_log_prob(th.as_tensor(buffer.expert_log_probs), th.as_tensor(buffer.trainee_log_probs), beta).numpy(),
+        rtol=1e-5,
+    )
+    np.testing.assert_allclose(buffer.values, beta * buffer.expert_values + (1 - beta) * buffer.trainee_values, rtol=1e-5, atol=1e-6)
+    # Stored log-probs and values are those of the policies on the stored observations and actions
+    obs = obs_as_tensor({key: value[:, 0] for key, value in buffer.observations.items()}, model.device)
+    actions = th.as_tensor(buffer.actions[:, 0, 0]).long()
+    with th.no_grad():
+        values, log_prob, _ = model.expert.evaluate_actions(model.policy.expert_observation(obs), actions)
+        trainee_log_prob = model.policy.trainee_distribution(obs).log_prob(actions)
+    np.testing.assert_allclose(log_prob.numpy(), buffer.expert_log_probs[:, 0], rtol=1e-5)
+    np.testing.assert_allclose(values.flatten().numpy(), buffer.expert_values[:, 0], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(trainee_log_prob.numpy(), buffer.trainee_log_probs[:, 0], rtol=1e-5)
+    # Only the keys some network reads are stored, and D received the observations
+    assert set(buffer.observations) == {"state", "compact"}
+    assert model.imitation_buffer.size() == 64
+    np.testing.assert_array_equal(model.imitation_buffer.observations["state"][:64], buffer.observations["state"][:, 0])
+    # Both actors are sampled: with beta = 0.3 the expert's and trainee's log-probs differ on some steps
+    assert np.abs(buffer.expert_log_probs - buffer.trainee_log_probs).max() > 1e-3
+
+
+def test_imitation_buffer_is_fifo():
+    space = gym.spaces.Dict({"x": gym.spaces.Box(0, 100, (1,), dtype=np.float32)})
+    buffer = ImitationBuffer(5, space)
+    buffer.add({"x": np.arange(3, dtype=np.float32)[:, None]})
+    assert buffer.size() == 3
+    buffer.add({"x": np.arange(3, 6, dtype=np.float32)[:, None]})
+    assert buffer.size() == 5
+    assert sorted(buffer.observations["x"].flatten()) == [1, 2, 3, 4, 5]
+    buffer.add({"x": np.arange(10, 17, dtype=np.float32)[:, None]})  # larger than the buffer
+    assert sorted(buffer.observations["x"].flatten()) == [12, 13, 14, 15, 16]
+    batches = list(buffer.get(batch_size=2))
+    assert [len(batch["x"]) for batch in batches] == [2, 2, 1]
+    with pytest.raises(ValueError, match="positive"):
+        ImitationBuffer(0, space)
+
+
+# ----- beta schedule -----
+
+
+def test_beta_schedule():
+    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=0.8, seed=0, **COMPACT)
+    betas = []
+    for _ in range(35):
+        betas.append(model.beta)
+        model.beta = model._next_beta()
+        model._n_iterations += 1
+    np.testing.assert_allclose(betas[:31], 0.8 ** np.arange(31), rtol=1e-9)
+    assert 0.8**30 > 1e-3 > 0.8**31
+    assert betas[31:] == [0.0] * 4
+    fixed = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, **COMPACT)
+    assert fixed._next_beta() == 1.0
+    scheduled = A2D("MultiInputPolicy", tiger_door(), beta=lambda n: 0.5 if n < 2 else 0.0, **COMPACT)
+    assert scheduled.beta == 0.5
+    scheduled.learn(3 * 64)
+    assert scheduled.beta == 0.0 and scheduled._n_iterations == 3
+
+
+def test_beta_logged_per_iteration():
+    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=0.5, seed=0, **COMPACT)
+    model.learn(2 * 64)
+    assert model.beta == 0.25
+    logged = model.logger.name_to_value
+    assert logged["a2d/beta"] == 0.5  # the beta of the last iteration
+    for key in (
+        "a2d/divergence",
+        "a2d/importance_weight_mean",
+        "a2d/importance_weight_max",
+        "train/expert_value_loss",
+        "train/trainee_value_loss",
+        "train/imitation_loss",
+        "train/entropy_loss",
+        "train/approx_kl",
+        "train/clip_fraction",
+    ):
+        assert np.isfinite(logged[key]), key
+    assert logged["a2d/divergence"] == pytest.approx(model.policy_divergence(), rel=1e-6)
+
+
+# ----- the trainee never reads privileged keys -----
+
+
+def test_trainee_never_reads_privileged_keys():
+    model = A2D("MultiInputPolicy", tiger_door(), seed=0, **COMPACT)
+    model.learn(128)
+    assert list(model.trainee.observation_space.spaces) == ["compact"]
+    assert list(model.expert.observation_space.spaces) == ["state"]
+    env = tiger_door()
+    obs, _ = env.reset(seed=0)
+    tensor = obs_as_tensor({key: value[None] for key, value in obs.items()}, model.device)
+    changed = {**tensor, "state": th.rand_like(tensor["state"]) * 10}
+    with th.no_grad():
+        probs = model.policy.trainee_distribution(tensor).distribution.probs
+        probs_changed = model.policy.trainee_distribution(changed).distribution.probs
+        value = model.trainee.predict_values(model.policy.trainee_observation(tensor))
+        value_changed = model.trainee.predict_values(model.policy.trainee_observation(changed))
+        expert_probs = model.policy.expert_distribution(tensor).distribution.probs
+        expert_probs_changed = model.policy.expert_distribution(changed).distribution.probs
+    th.testing.assert_close(probs, probs_changed)
+    th.testing.assert_close(value, value_changed)
+    # whereas the expert does read it (so the check above could fail)
+    assert (expert_probs - expert_probs_changed).abs().max() > 1e-4
+    # predict works on the trainee's key alone
+    action, _ = model.predict({"compact": obs["compact"]}, deterministic=True)
+    assert action == model.predict(obs, deterministic=True)[0]
+
+
+# ----- save, load, deploy, determinism -----
+
+
+def test_save_load_round_trip(tmp_path):
+    model = A2D("MultiInputPolicy", tiger_door(), beta=0.5, use_q=True, seed=0, **COMPACT)
+    model.learn(128)
+    obs = {key: np.stack([tiger_door().reset(seed=s)[0][key] for s in range(8)]) for key in ("state", "compact")}
+    path = tmp_path / "a2d.zip"
+    model.save(path)
+    loaded = A2D.load(path, env=tiger_door())
+    for (name, param), (_, loaded_param) in zip(model.policy.state_dict().items(), loaded.policy.state_dict().items()):
+        th.testing.assert_close(param, loaded_param, msg=name)
+    for name in ("expert.optimizer", "trainee.optimizer", "imitation_optimizer", "q_optimizer"):
+        original = eval(f"model.{name}").state_dict()["state"]
+        restored = eval(f"loaded.{name}").state_dict()["state"]
+        assert len(original) > 0 and original.keys() == restored.keys(), name
+        for key in original:
+            th.testing.assert_close(original[key]["exp_avg"], restored[key]["exp_avg"])
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+    np.testing.assert_array_equal(model.predict_expert(obs, deterministic=True)[0], loaded.predict_expert(obs, deterministic=True)[0])
+    assert loaded.beta == model.beta == 0.5 * 0.8**2
+    assert loaded.trainee_keys == ("compact",) and loaded.use_q
+    # D is not saved: it refills from the next rollouts
+    assert loaded.imitation_buffer.size() == 0
+    loaded.learn(64, reset_num_timesteps=False)
+    assert loaded.imitation_buffer.size() == 64 and loaded.num_timesteps == 192
+
+
+def test_save_trainee_deploys_on_image_only(tmp_path):
+    env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state", "image"))
+    model = A2D("MultiInputPolicy", env, trainee_keys=("image",), n_steps=32, batch_size=32, n_epochs=1, seed=0)
+    model.learn(32)
+    path = tmp_path / "trainee.zip"
+    model.save_trainee(path)
+    policy = type(model.trainee).load(path)
+    assert list(policy.observation_space.spaces) == ["image"]
+    for seed in range(5):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(3):
+            deployed, _ = policy.predict({"image": obs["image"]}, deterministic=True)
+            assert deployed == model.predict(obs, deterministic=True)[0]
+            obs, *_ = env.step(int(deployed))
+    # the deployed policy's action probabilities match, not only the argmax
+    obs, _ = env.reset(seed=0)
+    image = policy.obs_to_tensor({"image": obs["image"]})[0]
+    with th.no_grad():
+        th.testing.assert_close(
+            policy.get_distribution(image).distribution.probs,
+            model.trainee.get_distribution(image).distribution.probs,
+        )
+
+
+def test_deterministic_with_seed():
+    def train(seed):
+        model = A2D("MultiInputPolicy", tiger_door(), beta=0.5, seed=seed, **COMPACT)
+        model.learn(3 * 64)
+        return th.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+    first, second, other = train(3), train(3), train(4)
+    th.testing.assert_close(first, second, rtol=0, atol=0)
+    assert (first - other).abs().max() > 1e-3
+
+
+# ----- learn smoke tests -----
+
+
+class CountingCallback(BaseCallback):
+    def __init__(self):
+        super().__init__()
+        self.steps = 0
+        self.rollouts = 0
+
+    def _on_step(self) -> bool:
+        self.steps += 1
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.rollouts += 1
+
+
+@pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
+@pytest.mark.parametrize("action_type", ["discrete", "box"])
+@pytest.mark.parametrize("use_q", [False, True])
+def test_learn(expert_update, action_type, use_q):
+    env = make_vec_env(lambda: TargetReachEnv(action_type), n_envs=2, seed=0)
+    model = A2D(
+        "MultiInputPolicy",
+        env,
+        trainee_keys=("obs",),
+        expert_update=expert_update,
+        use_q=use_q,
+        beta=0.5,
+        n_steps=32,
+        batch_size=32,
+        n_epochs=2,
+        seed=0,
+    )
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    callback = CountingCallback()
+    model.learn(128, callback=callback)
+    assert model.num_timesteps == 128 and callback.steps == 64 and callback.rollouts == 2
+    changed = [not th.equal(b, p.detach()) for b, p in zip(before, model.policy.parameters())]
+    assert sum(changed) >= len(changed) - 2  # every network moved (log_std may not, for Discrete)
+    assert np.isfinite(model.divergence)
+
+
+def test_learn_with_progress_bar_and_vecnormalize():
+    env = VecNormalize(make_vec_env(tiger_door, n_envs=2, seed=0), norm_obs_keys=["state"], norm_reward=False)
+    model = A2D("MultiInputPolicy", env, seed=0, **COMPACT)
+    model.learn(256, progress_bar=True)
+    assert model.num_timesteps == 256
+
+
+def test_learn_on_images_with_n_envs():
+    env = make_vec_env("a2d_envs/TigerDoor-v0", n_envs=2, seed=0, env_kwargs={"observation_keys": ("state", "image")})
+    model = A2D("MultiInputPolicy", env, trainee_keys=("image",), n_steps=32, batch_size=32, n_epochs=1, seed=0)
+    model.learn(128)
+    assert model.rollout_buffer.observations["image"].dtype == np.uint8
+    assert model.imitation_buffer.observations["image"].shape == (5000, 3, 42, 42)
+    assert model.imitation_buffer.size() == 128
+
+
+def test_ail_mode_with_frozen_expert(tmp_path):
+    teacher = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, seed=0, **COMPACT)
+    teacher.learn(128)
+    teacher.save(tmp_path / "teacher.zip")
+    for expert in (teacher.expert, str(tmp_path / "teacher.zip")):
+        model = A2D("MultiInputPolicy", tiger_door(), train_expert=False, expert=expert, imitation_epochs=5, seed=0, **COMPACT)
+        expert_state = {k: v.clone() for k, v in model.expert.state_dict().items()}
+        for key, value in teacher.expert.state_dict().items():
+            th.testing.assert_close(value, expert_state[key])
+        divergences = []
+        for _ in range(4):
+            model.learn(64, reset_num_timesteps=False)
+            divergences.append(model.divergence)
+        # beta = 1 in the first iteration only; the expert never moves; the trainee approaches it
+        assert model.beta == 0.0
+        for key, value in model.expert.state_dict().items():
+            th.testing.assert_close(value, expert_state[key])
+        assert divergences[-1] < divergences[0]
+
+
+def test_expert_from_saved_ppo(tmp_path):
+    env = gym.wrappers.FilterObservation(tiger_door(), ["state"])
+    ppo = PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, seed=0)
+    ppo.save(tmp_path / "ppo.zip")
+    model = A2D("MultiInputPolicy", tiger_door(), train_expert=False, expert=str(tmp_path / "ppo.zip"), **COMPACT)
+    for key, value in ppo.policy.state_dict().items():
+        th.testing.assert_close(value, model.expert.state_dict()[key])
+
+
+# ----- bad input -----
+
+
+def test_bad_input():
+    env = tiger_door()
+    with pytest.raises(ValueError, match="Dict observation space"):
+        A2D("MultiInputPolicy", gym.make("CartPole-v1"))
+    with pytest.raises(ValueError, match=r"available keys: \['compact', 'state'\]"):
+        A2D("MultiInputPolicy", env, trainee_keys=("image",))
+    with pytest.raises(ValueError, match="expert_keys"):
+        A2D("MultiInputPolicy", env, expert_keys=("truth",), trainee_keys=("compact",))
+    with pytest.raises(ValueError, match="privileged"):
+        A2D("MultiInputPolicy", env, trainee_keys=("compact", "state"))
+    with pytest.raises(ValueError, match="Discrete and Box"):
+        A2D("MultiInputPolicy", TargetReachEnv("multidiscrete"), trainee_keys=("obs",))
+    for beta in (1.5, -0.1):
+        with pytest.raises(ValueError, match="beta must lie in"):
+            A2D("MultiInputPolicy", env, beta=beta, **COMPACT)
+    with pytest.raises(ValueError, match="beta_decay"):
+        A2D("MultiInputPolicy", env, beta_decay=1.2, **COMPACT)
+    with pytest.raises(ValueError, match="gSDE"):
+        A2D("MultiInputPolicy", env, use_sde=True, **COMPACT)
+    with pytest.raises(ValueError, match="expert_update"):
+        A2D("MultiInputPolicy", env, expert_update="sac", **COMPACT)
+    with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
+        A2D("MultiInputPolicy", env, trainee_keys=("compact",), n_steps=64, batch_size=48)
+    other = A2D("MultiInputPolicy", gym.make("a2d_envs/FrozenLake-v0", observation_keys=("state", "compact")), **COMPACT)
+    with pytest.raises(ValueError, match="does not match the expert keys"):
+        A2D("MultiInputPolicy", env, train_expert=False, expert=other.expert, **COMPACT)
+    model = A2D("MultiInputPolicy", env, **COMPACT)
+    with pytest.raises(ValueError, match="missing from the observation"):
+        model.predict({"state": env.observation_space["state"].sample()})
+    scheduled = A2D("MultiInputPolicy", env, beta=lambda n: 2.0 if n > 0 else 1.0, **COMPACT)
+    with pytest.raises(ValueError, match="beta schedule returned 2.0"):
+        scheduled.learn(64)
+
+
+def test_kl_projection_reduces_divergence():
+    """The projection step alone (expert frozen) drives F(psi) to ~0 on a fixed D when the trainee sees enough."""
+    model = A2D(
+        "MultiInputPolicy",
+        tiger_door(),
+        expert_keys=("compact",),
+        trainee_keys=("state",),  # sees everything the expert sees: the projection can be exact
+        privileged_keys=(),
+        beta=1.0,
+        imitation_learning_rate=3e-3,
+        seed=0,
+        n_steps=64,
+        batch_size=32,
+    )
+    sharpen(model.expert)
+    fresh_rollout(model)
+    start = model.policy_divergence()
+    for _ in range(50):
+        model.project_trainee()
+    assert start > 0.5 and model.divergence < 0.05 * start
+    obs = next(model.imitation_buffer.get(None))
+    with th.no_grad():
+        kl = kl_divergence(model.policy.expert_distribution(obs), model.policy.trainee_distribution(obs)).mean().item()
+    assert kl == pytest.approx(model.divergence, rel=1e-5)
