@@ -461,3 +461,52 @@ def test_kl_projection_reduces_divergence():
     with th.no_grad():
         kl = kl_divergence(model.policy.expert_distribution(obs), model.policy.trainee_distribution(obs)).mean().item()
     assert kl == pytest.approx(model.divergence, rel=1e-5)
+
+
+# ----- evaluation callback -----
+
+
+def test_eval_callback_logs_both_and_warns(tmp_path):
+    from sb3_a2d import A2DEvalCallback
+
+    model = A2D("MultiInputPolicy", tiger_door(), seed=0, **COMPACT)
+    eval_env = make_vec_env(tiger_door, n_envs=2, seed=5)
+    callback = A2DEvalCallback(
+        eval_env,
+        n_eval_episodes=4,
+        eval_freq=64,
+        divergence_threshold=-1.0,  # every evaluation counts as suspicious
+        return_gap_threshold=-1e9,
+        patience=2,
+        best_model_save_path=str(tmp_path),
+        verbose=0,
+    )
+    with pytest.warns(UserWarning, match="use_q=True or a lower gae_lambda"):
+        model.learn(3 * 64, callback=callback)
+    # the first evaluation comes before any projection (F(psi) is still NaN), so it does not count
+    assert callback.suspicious_evaluations == 2 and callback.warned
+    assert np.isfinite(callback.last_expert_return) and np.isfinite(callback.last_mean_reward)
+    assert callback.deterministic is False
+    assert (tmp_path / "best_model.zip").exists()
+    quiet = A2DEvalCallback(eval_env, n_eval_episodes=2, eval_freq=64, divergence_threshold=1e9, verbose=0)
+    model.learn(2 * 64, callback=quiet)
+    assert quiet.suspicious_evaluations == 0 and not quiet.warned
+
+
+def test_eval_callback_records_before_dump(tmp_path):
+    from stable_baselines3.common.logger import configure
+
+    from sb3_a2d import A2DEvalCallback
+
+    model = A2D("MultiInputPolicy", tiger_door(), seed=0, **COMPACT)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    callback = A2DEvalCallback(make_vec_env(tiger_door, n_envs=1, seed=5), n_eval_episodes=3, eval_freq=64, verbose=0)
+    model.learn(2 * 64, callback=callback)
+    import pandas as pd
+
+    log = pd.read_csv(tmp_path / "progress.csv")
+    rows = log.dropna(subset=["eval/expert_return"])
+    assert len(rows) == 2
+    np.testing.assert_allclose(rows["eval/trainee_return"], rows["eval/mean_reward"], rtol=1e-6)
+    # the gap is recorded after EvalCallback's dump, so it reaches the log with the next dump
+    assert log["eval/return_gap"].notna().sum() >= 1
