@@ -15,9 +15,8 @@ import argparse
 import time
 from typing import Callable
 
-import gymnasium as gym
-
 import a2d_envs
+import gymnasium as gym
 
 #: Name of the entry the others are compared with
 REFERENCE = "MiniGrid-Empty-8x8-v0"

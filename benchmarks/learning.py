@@ -17,12 +17,11 @@ TARGETS = {"TigerDoor": 1.7, "FrozenLake": 3.7}
 
 
 def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int, extra: dict) -> dict:
-    import gymnasium as gym
-    import torch as th
-    from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.env_util import make_vec_env
-
     import a2d_envs  # noqa: F401
+    import torch as th
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.evaluation import evaluate_policy
+
     from sb3_a2d import A2D
 
     th.set_num_threads(1)
@@ -74,7 +73,9 @@ def main() -> None:
         with open(args.out) as file:
             for line in file:
                 row = json.loads(line)
-                done.add((row["env"], row["trainee_key"], row["seed"], row["budget"], json.dumps(row["extra"], sort_keys=True)))
+                done.add(
+                    (row["env"], row["trainee_key"], row["seed"], row["budget"], json.dumps(row["extra"], sort_keys=True))
+                )
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     extra_key = json.dumps(args.extra, sort_keys=True)
     todo = [
@@ -86,7 +87,9 @@ def main() -> None:
     ]
     print(f"{len(todo)} runs to do, {len(done)} already in {args.out}")
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = [pool.submit(run_one, env, key, seed, args.budget, args.eval_episodes, args.extra) for env, key, seed in todo]
+        futures = [
+            pool.submit(run_one, env, key, seed, args.budget, args.eval_episodes, args.extra) for env, key, seed in todo
+        ]
         for future in futures:
             row = future.result()
             with open(args.out, "a") as file:

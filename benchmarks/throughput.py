@@ -9,11 +9,11 @@ view), A2D additionally runs its expert (an MLP on ``state``), the trainee's val
 import argparse
 import time
 
+import a2d_envs  # noqa: F401
 import gymnasium as gym
 import torch as th
 from stable_baselines3 import PPO
 
-import a2d_envs  # noqa: F401
 from sb3_a2d import A2D
 
 

@@ -3,8 +3,6 @@
 ``a2d_envs`` depends on Gymnasium and NumPy only; it imports nothing of ``sb3_a2d``.
 """
 
-from gymnasium.envs.registration import register
-
 from a2d_envs.gridworlds import (
     FrozenLakeEnv,
     GridWorldEnv,
@@ -13,6 +11,7 @@ from a2d_envs.gridworlds import (
     TigerDoor3Env,
     TigerDoorEnv,
 )
+from gymnasium.envs.registration import register
 
 GRIDWORLD_IDS = {
     "a2d_envs/FrozenLake-v0": "a2d_envs.gridworlds:FrozenLakeEnv",

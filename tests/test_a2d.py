@@ -1,5 +1,6 @@
 """Tests of the A2D algorithm: the estimator, the buffers, the schedule, the API, save/load and bad input."""
 
+import a2d_envs  # noqa: F401
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -11,7 +12,6 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecNormalize
 
-import a2d_envs  # noqa: F401
 from sb3_a2d import A2D
 from sb3_a2d.a2d.a2d import mixture_log_prob
 from sb3_a2d.common.asymmetric.buffers import ImitationBuffer
@@ -145,7 +145,9 @@ def test_rollout_buffer_contents():
         mixture_log_prob(th.as_tensor(buffer.expert_log_probs), th.as_tensor(buffer.trainee_log_probs), beta).numpy(),
         rtol=1e-5,
     )
-    np.testing.assert_allclose(buffer.values, beta * buffer.expert_values + (1 - beta) * buffer.trainee_values, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(
+        buffer.values, beta * buffer.expert_values + (1 - beta) * buffer.trainee_values, rtol=1e-5, atol=1e-6
+    )
     # Stored log-probs and values are those of the policies on the stored observations and actions
     obs = obs_as_tensor({key: value[:, 0] for key, value in buffer.observations.items()}, model.device)
     actions = th.as_tensor(buffer.actions[:, 0, 0]).long()
@@ -221,6 +223,15 @@ def test_beta_logged_per_iteration():
     assert logged["a2d/divergence"] == pytest.approx(model.policy_divergence(), rel=1e-6)
 
 
+def test_entropy_coefficient_decays():
+    model = A2D("MultiInputPolicy", tiger_door(), ent_coef="lin_0.01", seed=0, **COMPACT)
+    model.learn(4 * 64)
+    # the last update runs once the whole budget is spent: no entropy bonus left
+    assert model.logger.name_to_value["train/ent_coef"] == 0.0
+    model._current_progress_remaining = 0.25
+    assert model._current_ent_coef() == pytest.approx(0.0025)
+
+
 # ----- the trainee never reads privileged keys -----
 
 
@@ -268,7 +279,9 @@ def test_save_load_round_trip(tmp_path):
         for key in original:
             th.testing.assert_close(original[key]["exp_avg"], restored[key]["exp_avg"])
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
-    np.testing.assert_array_equal(model.predict_expert(obs, deterministic=True)[0], loaded.predict_expert(obs, deterministic=True)[0])
+    np.testing.assert_array_equal(
+        model.predict_expert(obs, deterministic=True)[0], loaded.predict_expert(obs, deterministic=True)[0]
+    )
     assert loaded.beta == model.beta == 0.5 * 0.8**2
     assert loaded.trainee_keys == ("compact",) and loaded.use_q
     # D is not saved: it refills from the next rollouts
@@ -422,6 +435,8 @@ def test_bad_input():
         A2D("MultiInputPolicy", env, beta_decay=1.2, **COMPACT)
     with pytest.raises(ValueError, match="gSDE"):
         A2D("MultiInputPolicy", env, use_sde=True, **COMPACT)
+    with pytest.raises(ValueError, match="'lin_<value>'"):
+        A2D("MultiInputPolicy", env, ent_coef="exp_0.1", **COMPACT)
     with pytest.raises(ValueError, match="expert_update"):
         A2D("MultiInputPolicy", env, expert_update="sac", **COMPACT)
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):

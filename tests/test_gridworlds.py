@@ -11,14 +11,13 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable, Optional
 
+import a2d_envs
 import gymnasium as gym
 import numpy as np
 import pytest
+from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL, GridWorldEnv
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
-
-import a2d_envs
-from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL, GridWorldEnv
 
 Cell = tuple[int, int]
 

@@ -16,13 +16,13 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, PyTorchObs, Schedule
-from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor
+from stable_baselines3.common.utils import FloatSchedule, LinearSchedule, explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 from torch.nn import functional as F
 
 from sb3_a2d.a2d.policies import MultiInputPolicy
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer, ImitationBuffer
-from sb3_a2d.common.asymmetric.policies import A2DPolicy, actor_parameters, select_keys, sub_space
+from sb3_a2d.common.asymmetric.policies import A2DPolicy, actor_parameters, sub_space
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 
 SelfA2D = TypeVar("SelfA2D", bound="A2D")
@@ -107,7 +107,9 @@ class A2D(OnPolicyAlgorithm):
     :param advantage_std_floor: Lower bound of the standard deviation used to normalize advantages: once the
         returns are nearly constant, normalizing by a tiny std blows noise up into full-size policy steps
     :param max_importance_weight: If set, truncate the importance weights pi_theta_old / pi_beta at this value
-    :param ent_coef: Entropy coefficient of the expert
+    :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
+        or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
+        a sharp policy at the end: the stochastic trainee is what gets evaluated)
     :param vf_coef: Value function coefficient in the expert's loss
     :param max_grad_norm: Maximum gradient norm of every update
     :param target_kl: PPO only: stop the expert's epochs early when the approximate KL exceeds 1.5 x this
@@ -162,7 +164,7 @@ class A2D(OnPolicyAlgorithm):
         normalize_advantage: bool = True,
         advantage_std_floor: float = 1.0,
         max_importance_weight: Optional[float] = 10.0,
-        ent_coef: float = 0.01,
+        ent_coef: Union[float, str, Schedule] = 0.01,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
         target_kl: Optional[float] = None,
@@ -191,7 +193,7 @@ class A2D(OnPolicyAlgorithm):
             n_steps=n_steps,
             gamma=gamma,
             gae_lambda=gae_lambda,
-            ent_coef=ent_coef,
+            ent_coef=ent_coef,  # type: ignore[arg-type]
             vf_coef=vf_coef,
             max_grad_norm=max_grad_norm,
             use_sde=False,
@@ -263,7 +265,9 @@ class A2D(OnPolicyAlgorithm):
                 raise ValueError(f"{who} is empty: name at least one of the observation keys {available}.")
             missing = [key for key in keys if key not in available]
             if missing:
-                raise ValueError(f"{who} {list(keys)} names {missing}, not in the observation space; available keys: {available}.")
+                raise ValueError(
+                    f"{who} {list(keys)} names {missing}, not in the observation space; available keys: {available}."
+                )
         privileged = self.expert_keys if self.privileged_keys is None else self.privileged_keys
         leaked = [key for key in self.trainee_keys if key in privileged]
         if leaked:
@@ -330,6 +334,10 @@ class A2D(OnPolicyAlgorithm):
             assert self.policy.trainee_q is not None
             self.q_optimizer = th.optim.Adam(self.policy.trainee_q.parameters(), lr=self.q_learning_rate)
         self.clip_range = FloatSchedule(self.clip_range)
+        self.ent_coef_schedule = _as_schedule(self.ent_coef, "ent_coef")
+
+    def _current_ent_coef(self) -> float:
+        return self.ent_coef_schedule(self._current_progress_remaining)
 
     def _load_expert(self, expert: Union[str, ActorCriticPolicy]) -> ActorCriticPolicy:
         """Resolve the ``expert`` argument to a policy whose observation space is the expert keys' sub-Dict."""
@@ -402,7 +410,11 @@ class A2D(OnPolicyAlgorithm):
             self._update_info_buffer(infos, dones)
 
             for idx, done in enumerate(dones):
-                if done and infos[idx].get("terminal_observation") is not None and infos[idx].get("TimeLimit.truncated", False):
+                if (
+                    done
+                    and infos[idx].get("terminal_observation") is not None
+                    and infos[idx].get("TimeLimit.truncated", False)
+                ):
                     terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
                     with th.no_grad():
                         rewards[idx] += self.gamma * self._mixture_value(terminal_obs)[0].item()
@@ -426,9 +438,7 @@ class A2D(OnPolicyAlgorithm):
             last_values = self._mixture_value(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
         # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used
-        self.imitation_buffer.add(
-            {key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()}
-        )
+        self.imitation_buffer.add({key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()})
 
         callback.update_locals(locals())
         callback.on_rollout_end()
@@ -516,6 +526,7 @@ class A2D(OnPolicyAlgorithm):
 
     def _refine_expert_ppo(self) -> None:
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        ent_coef = self._current_ent_coef()
         policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls = [], [], [], [], []
         for epoch in range(self.n_epochs):
             stop = False
@@ -534,7 +545,7 @@ class A2D(OnPolicyAlgorithm):
                         print(f"Early stopping of the expert at epoch {epoch} due to reaching max kl: {approx_kl:.3f}")
                     stop = True
                     break
-                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+                loss = policy_loss + ent_coef * entropy_loss + self.vf_coef * value_loss
                 self.expert.optimizer.zero_grad()
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.expert.parameters(), self.max_grad_norm)
@@ -555,6 +566,7 @@ class A2D(OnPolicyAlgorithm):
         self.logger.record("train/clip_fraction", np.mean(clip_fractions) if clip_fractions else np.nan)
         self.logger.record("train/approx_kl", np.mean(approx_kls) if approx_kls else np.nan)
         self.logger.record("train/clip_range", clip_range)
+        self.logger.record("train/ent_coef", ent_coef)
 
     def _refine_expert_trpo(self) -> None:
         # The natural-gradient step follows sb3-contrib's TRPO (MIT), reusing its solver and flat_grad
@@ -567,7 +579,8 @@ class A2D(OnPolicyAlgorithm):
         distribution = self.expert.get_distribution(expert_obs)
         policy_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
         entropy = distribution.entropy().mean()
-        objective = -policy_loss + self.ent_coef * entropy
+        ent_coef = self._current_ent_coef()
+        objective = -policy_loss + ent_coef * entropy
         kl_div = kl_divergence(distribution, old_distribution).mean()
 
         objective_grad = flat_grad(objective, params, retain_graph=True)
@@ -587,7 +600,7 @@ class A2D(OnPolicyAlgorithm):
                 self._set_flat(params, originals, coefficient * max_step * direction)
                 distribution = self.expert.get_distribution(expert_obs)
                 candidate_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
-                candidate = -candidate_loss + self.ent_coef * distribution.entropy().mean()
+                candidate = -candidate_loss + ent_coef * distribution.entropy().mean()
                 step_kl = kl_divergence(distribution, old_distribution).mean().item()
                 if step_kl < self.trust_region_kl and candidate.item() > objective.item():
                     success, new_objective = True, candidate.item()
@@ -650,7 +663,10 @@ class A2D(OnPolicyAlgorithm):
         buffer = self.rollout_buffer
         n_samples = buffer.buffer_size * buffer.n_envs
         with th.no_grad():
-            obs = {key: th.as_tensor(buffer.observations[key].reshape(n_samples, *buffer.obs_shape[key]), device=self.device) for key in self.trainee_keys}
+            obs = {
+                key: th.as_tensor(buffer.observations[key].reshape(n_samples, *buffer.obs_shape[key]), device=self.device)
+                for key in self.trainee_keys
+            }
             actions = th.as_tensor(buffer.actions.reshape(n_samples, -1), device=self.device).float()
             q_values = self.policy.trainee_q(obs, actions if isinstance(self.action_space, spaces.Box) else actions.flatten())
             values = self.trainee.predict_values(obs).flatten()
@@ -710,7 +726,9 @@ class A2D(OnPolicyAlgorithm):
         if self.beta_schedule is not None:
             beta = float(self.beta_schedule(self._n_iterations))
             if not 0.0 <= beta <= 1.0:
-                raise ValueError(f"The beta schedule returned {beta} at iteration {self._n_iterations}; it must lie in [0, 1].")
+                raise ValueError(
+                    f"The beta schedule returned {beta} at iteration {self._n_iterations}; it must lie in [0, 1]."
+                )
         elif not self.train_expert:
             beta = 0.0  # AIL: the expert acts in the first iteration only
         else:
@@ -773,6 +791,15 @@ class A2D(OnPolicyAlgorithm):
         if self.use_q:
             state_dicts.append("q_optimizer")
         return state_dicts, []
+
+
+def _as_schedule(value: Union[float, str, Schedule], name: str) -> FloatSchedule:
+    """A float, a schedule, or ``"lin_<start>"`` (linear from ``start`` to 0, as rl-zoo writes it) as a schedule."""
+    if isinstance(value, str):
+        if not value.startswith("lin_"):
+            raise ValueError(f"{name}={value!r}: a string must be 'lin_<value>' (linear decay to 0), e.g. 'lin_0.01'.")
+        return FloatSchedule(LinearSchedule(float(value[4:]), 0.0, 1.0))
+    return FloatSchedule(value)
 
 
 def _constructor_kwargs(policy: ActorCriticPolicy) -> dict[str, Any]:

@@ -200,5 +200,6 @@ class A2DPolicy(BasePolicy):
 
     def predict_expert(self, observation, state=None, episode_start=None, deterministic: bool = False):
         """``predict`` with the expert (needs the expert's keys), e.g. to evaluate it."""
-        return self.expert.predict(select_keys(observation, self.expert_keys, who="expert"), state, episode_start, deterministic)
-
+        return self.expert.predict(
+            select_keys(observation, self.expert_keys, who="expert"), state, episode_start, deterministic
+        )
