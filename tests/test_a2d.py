@@ -154,9 +154,9 @@ def test_rollout_buffer_contents():
     with th.no_grad():
         values, log_prob, _ = model.expert.evaluate_actions(model.policy.expert_observation(obs), actions)
         trainee_log_prob = model.policy.trainee_distribution(obs).log_prob(actions)
-    np.testing.assert_allclose(log_prob.numpy(), buffer.expert_log_probs[:, 0], rtol=1e-5)
+    np.testing.assert_allclose(log_prob.numpy(), buffer.expert_log_probs[:, 0], rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(values.flatten().numpy(), buffer.expert_values[:, 0], rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(trainee_log_prob.numpy(), buffer.trainee_log_probs[:, 0], rtol=1e-5)
+    np.testing.assert_allclose(trainee_log_prob.numpy(), buffer.trainee_log_probs[:, 0], rtol=1e-5, atol=1e-6)
     # Only the keys some network reads are stored, and D received the observations
     assert set(buffer.observations) == {"state", "compact"}
     assert model.imitation_buffer.size() == 64
@@ -525,3 +525,24 @@ def test_eval_callback_records_before_dump(tmp_path):
     np.testing.assert_allclose(rows["eval/trainee_return"], rows["eval/mean_reward"], rtol=1e-6)
     # the gap is recorded after EvalCallback's dump, so it reaches the log with the next dump
     assert log["eval/return_gap"].notna().sum() >= 1
+
+
+def test_policy_kwargs_shared_and_per_policy():
+    model = A2D(
+        "MultiInputPolicy",
+        tiger_door(),
+        policy_kwargs=dict(
+            net_arch=[32],
+            expert_kwargs=dict(activation_fn="torch.nn.ReLU"),  # dotted paths, as rl-zoo YAML files give them
+            trainee_kwargs=dict(net_arch=[16, 16]),
+        ),
+        **COMPACT,
+    )
+    assert model.expert.activation_fn is th.nn.ReLU and model.trainee.activation_fn is th.nn.Tanh
+    assert [layer.out_features for layer in model.expert.mlp_extractor.policy_net if hasattr(layer, "out_features")] == [32]
+    assert [layer.out_features for layer in model.trainee.mlp_extractor.policy_net if hasattr(layer, "out_features")] == [
+        16,
+        16,
+    ]
+    with pytest.raises(ValueError, match="dotted path"):
+        A2D("MultiInputPolicy", tiger_door(), policy_kwargs=dict(activation_fn="ReLU"), **COMPACT)

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from sb3_contrib.common.utils import conjugate_gradient_solver, flat_grad
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.distributions import Distribution, kl_divergence
+from stable_baselines3.common.distributions import kl_divergence
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.common.save_util import load_from_zip_file
@@ -40,10 +40,10 @@ def mixture_log_prob(expert_log_prob: th.Tensor, trainee_log_prob: th.Tensor, be
     return th.logaddexp(expert_log_prob + np.log(beta), trainee_log_prob + np.log1p(-beta))
 
 
-def distribution_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[Distribution, th.Tensor]:
-    """The action distribution and the value of ``policy`` from a single pass through its features extractor.
+def latent_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
+    """The actor's latent and the value of ``policy`` from a single pass through its features extractor.
 
-    Same computation as ``ActorCriticPolicy.forward`` (Stable-Baselines3, MIT), stopping before sampling.
+    Same computation as ``ActorCriticPolicy.forward`` (Stable-Baselines3, MIT), stopping before the distribution.
     """
     features = policy.extract_features(obs)
     if policy.share_features_extractor:
@@ -52,7 +52,7 @@ def distribution_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[
         pi_features, vf_features = features
         latent_pi = policy.mlp_extractor.forward_actor(pi_features)
         latent_vf = policy.mlp_extractor.forward_critic(vf_features)
-    return policy._get_action_dist_from_latent(latent_pi), policy.value_net(latent_vf).flatten()
+    return latent_pi, policy.value_net(latent_vf).flatten()
 
 
 class A2D(OnPolicyAlgorithm):
@@ -446,19 +446,30 @@ class A2D(OnPolicyAlgorithm):
 
     def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, th.Tensor]]:
         """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
-        expert_dist, expert_value = distribution_and_value(self.expert, self.policy.expert_observation(obs))
-        trainee_dist, trainee_value = distribution_and_value(self.trainee, self.policy.trainee_observation(obs))
-        if self.beta >= 1.0:
-            actions = expert_dist.get_actions()
-        elif self.beta <= 0.0:
-            actions = trainee_dist.get_actions()
+        expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
+        trainee_latent, trainee_value = latent_and_value(self.trainee, self.policy.trainee_observation(obs))
+        if isinstance(self.action_space, spaces.Discrete):
+            # Straight from the logits: building torch Categoricals costs more than both networks on this path
+            expert_log_probs = th.log_softmax(self.expert.action_net(expert_latent), dim=-1)
+            trainee_log_probs = th.log_softmax(self.trainee.action_net(trainee_latent), dim=-1)
+            mixture_log_probs = mixture_log_prob(expert_log_probs, trainee_log_probs, self.beta)
+            # Sampling pi_beta is the same as letting the expert act with probability beta, the trainee otherwise
+            actions = th.multinomial(th.exp(mixture_log_probs), 1)
+            expert_log_prob = expert_log_probs.gather(1, actions).flatten()
+            trainee_log_prob = trainee_log_probs.gather(1, actions).flatten()
+            actions = actions.flatten()
         else:
-            expert_acts = th.rand(len(expert_value), device=self.device) < self.beta
-            expert_actions, trainee_actions = expert_dist.get_actions(), trainee_dist.get_actions()
-            mask = expert_acts.reshape(-1, *([1] * (expert_actions.dim() - 1)))
-            actions = th.where(mask, expert_actions, trainee_actions)
-        expert_log_prob = expert_dist.log_prob(actions)
-        trainee_log_prob = trainee_dist.log_prob(actions)
+            expert_dist = self.expert._get_action_dist_from_latent(expert_latent)
+            trainee_dist = self.trainee._get_action_dist_from_latent(trainee_latent)
+            if self.beta >= 1.0:
+                actions = expert_dist.get_actions()
+            elif self.beta <= 0.0:
+                actions = trainee_dist.get_actions()
+            else:
+                expert_acts = th.rand(len(expert_value), device=self.device) < self.beta
+                actions = th.where(expert_acts[:, None], expert_dist.get_actions(), trainee_dist.get_actions())
+            expert_log_prob = expert_dist.log_prob(actions)
+            trainee_log_prob = trainee_dist.log_prob(actions)
         return actions, {
             "expert_log_prob": expert_log_prob,
             "trainee_log_prob": trainee_log_prob,
