@@ -237,6 +237,7 @@ class A2D(OnPolicyAlgorithm):
 
         pretrained_expert = None
         if expert is not None:
+            self._validate()  # the expert keys must exist before the expert's space can be checked
             pretrained_expert = self._load_expert(expert)
             self.policy_kwargs = {
                 **self.policy_kwargs,
