@@ -1,6 +1,8 @@
 """Tests of the A2D algorithm: the estimator, the buffers, the schedule, the API, save/load and bad input."""
 
 import a2d_envs  # noqa: F401
+from operator import attrgetter
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -96,12 +98,26 @@ def test_gradient_identity(expert_update):
 
 
 def test_ppo_at_beta_one_is_ppo():
-    """With beta = 1 the importance weights are exactly 1, so the expert's loss is PPO's clipped surrogate."""
-    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, seed=0, **COMPACT)
+    """With beta = 1 the importance weights are exactly 1 and the expert's loss is PPO's clipped surrogate,
+    also away from theta_old (where clipping is active)."""
+    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, advantage_std_floor=0.0, seed=0, **COMPACT)
+    sharpen(model.expert)
     fresh_rollout(model)
     np.testing.assert_allclose(model.rollout_buffer.log_probs, model.rollout_buffer.expert_log_probs)
     batch = next(model.rollout_buffer.get(batch_size=None))
     np.testing.assert_allclose(model.importance_weights(batch).numpy(), 1.0, rtol=1e-6)
+    sharpen(model.expert, seed=1)  # move theta away from theta_old
+    obs = model.policy.expert_observation(batch.observations)
+    with th.no_grad():
+        log_prob = model.expert.get_distribution(obs).log_prob(batch.actions.long().flatten())
+        loss, ratio = model.expert_policy_loss(batch, log_prob)
+    # SB3 PPO's loss, written out
+    advantages = (batch.advantages - batch.advantages.mean()) / (batch.advantages.std() + 1e-8)
+    ppo_ratio = th.exp(log_prob - batch.old_log_prob)
+    ppo_loss = -th.min(advantages * ppo_ratio, advantages * th.clamp(ppo_ratio, 0.8, 1.2)).mean()
+    assert (th.abs(ppo_ratio - 1) > 0.2).float().mean() > 0.1  # clipping matters here
+    th.testing.assert_close(ratio, ppo_ratio)
+    assert loss.item() == pytest.approx(ppo_loss.item(), rel=1e-5)
 
 
 def test_trpo_step_respects_trust_region():
@@ -273,8 +289,8 @@ def test_save_load_round_trip(tmp_path):
     for (name, param), (_, loaded_param) in zip(model.policy.state_dict().items(), loaded.policy.state_dict().items()):
         th.testing.assert_close(param, loaded_param, msg=name)
     for name in ("expert.optimizer", "trainee.optimizer", "imitation_optimizer", "q_optimizer"):
-        original = eval(f"model.{name}").state_dict()["state"]
-        restored = eval(f"loaded.{name}").state_dict()["state"]
+        original = attrgetter(name)(model).state_dict()["state"]
+        restored = attrgetter(name)(loaded).state_dict()["state"]
         assert len(original) > 0 and original.keys() == restored.keys(), name
         for key in original:
             th.testing.assert_close(original[key]["exp_avg"], restored[key]["exp_avg"])

@@ -321,8 +321,8 @@ class A2D(OnPolicyAlgorithm):
         self.trainee = self.policy.trainee
 
         # Only the keys that some network reads are stored
-        used_keys = list(dict.fromkeys(self.expert_keys + self.trainee_keys))
-        stored_space = sub_space(self.observation_space, used_keys)
+        self._used_keys = tuple(dict.fromkeys(self.expert_keys + self.trainee_keys))
+        stored_space = sub_space(self.observation_space, self._used_keys)
         self.rollout_buffer = A2DRolloutBuffer(
             self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
         )
@@ -395,7 +395,8 @@ class A2D(OnPolicyAlgorithm):
 
         for _ in range(n_rollout_steps):
             with th.no_grad():
-                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                # Keys that no network reads (e.g. an unused image) are not converted
+                obs_tensor = obs_as_tensor({key: self._last_obs[key] for key in self._used_keys}, self.device)  # type: ignore[index]
                 actions, step = self._act_under_mixture(obs_tensor)
             actions = actions.cpu().numpy()
             clipped_actions = actions
@@ -436,7 +437,8 @@ class A2D(OnPolicyAlgorithm):
             self._last_episode_starts = dones
 
         with th.no_grad():
-            last_values = self._mixture_value(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+            last_obs = {key: new_obs[key] for key in self._used_keys}  # type: ignore[index]
+            last_values = self._mixture_value(obs_as_tensor(last_obs, self.device))
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
         # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used
         self.imitation_buffer.add({key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()})

@@ -1,9 +1,9 @@
 import warnings
-from typing import Any, Optional, Union
+from typing import Any, Union
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+from stable_baselines3.common.callbacks import EvalCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -49,12 +49,10 @@ class A2DEvalCallback(EvalCallback):
         divergence_threshold: float = 0.1,
         return_gap_threshold: float = 1.0,
         patience: int = 5,
-        callback_on_new_best: Optional[BaseCallback] = None,
         **kwargs: Any,
     ) -> None:
         super().__init__(
             eval_env,
-            callback_on_new_best=callback_on_new_best,
             n_eval_episodes=n_eval_episodes,
             eval_freq=eval_freq,
             deterministic=deterministic,
