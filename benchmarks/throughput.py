@@ -3,18 +3,22 @@
 Both learn the same number of env steps (updates included) on one env; PPO reads only the image (the trainee's
 view), A2D additionally runs its expert (an MLP on ``state``), the trainee's value function and the projection.
 
-    python benchmarks/throughput.py --steps 8192
+    python benchmarks/throughput.py --steps 8192 --extractor small --n-envs 8
 """
 
 import argparse
 import time
 
 import a2d_envs  # noqa: F401
-import gymnasium as gym
 import torch as th
 from stable_baselines3 import PPO
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.torch_layers import CombinedExtractor
 
 from sb3_a2d import A2D
+from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
+
+EXTRACTORS = {"nature": CombinedExtractor, "small": SmallCNNCombinedExtractor}
 
 
 def steps_per_second(model, steps: int) -> float:
@@ -27,20 +31,34 @@ def steps_per_second(model, steps: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=8192)
-    parser.add_argument("--n-steps", type=int, default=2048)
+    parser.add_argument("--n-steps", type=int, default=2048, help="per env")
+    parser.add_argument("--n-envs", type=int, default=1)
+    parser.add_argument("--extractor", choices=sorted(EXTRACTORS), default="nature", help="the trainee's CNN")
     parser.add_argument("--threads", type=int, default=th.get_num_threads())
     args = parser.parse_args()
     th.set_num_threads(args.threads)
 
     common = dict(n_steps=args.n_steps, batch_size=64, n_epochs=10, seed=0, device="cpu")
-    image_env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("image",))
-    ppo = PPO("MultiInputPolicy", image_env, **common)
-    a2d_env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state", "image"))
-    a2d = A2D("MultiInputPolicy", a2d_env, trainee_keys=("image",), **common)
+    extractor = dict(features_extractor_class=EXTRACTORS[args.extractor])
+
+    def make_env(keys):
+        return make_vec_env("a2d_envs/TigerDoor-v0", n_envs=args.n_envs, seed=0, env_kwargs=dict(observation_keys=keys))
+
+    ppo = PPO("MultiInputPolicy", make_env(("image",)), policy_kwargs=extractor, **common)
+    a2d = A2D(
+        "MultiInputPolicy",
+        make_env(("state", "image")),
+        trainee_keys=("image",),
+        policy_kwargs=dict(trainee_kwargs=extractor),
+        **common,
+    )
 
     ppo_speed = steps_per_second(ppo, args.steps)
     a2d_speed = steps_per_second(a2d, args.steps)
-    print(f"Tiger Door (image), {args.steps} env steps after one warm-up iteration, {args.threads} torch threads")
+    print(
+        f"Tiger Door (image, {args.extractor} CNN, {args.n_envs} envs x {args.n_steps} steps), {args.steps} env steps "
+        f"after one warm-up iteration, {args.threads} torch threads"
+    )
     print(f"SB3 PPO : {ppo_speed:8.1f} env-steps/s")
     print(f"A2D     : {a2d_speed:8.1f} env-steps/s")
     print(f"ratio A2D / PPO = {a2d_speed / ppo_speed:.2f}")

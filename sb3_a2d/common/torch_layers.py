@@ -1,0 +1,99 @@
+"""Features extractors sized for small, low-resolution images such as the gridworlds' 42×42 views.
+
+SB3's ``NatureCNN`` was designed for 84×84 Atari frames; on a 42×42 image on a CPU its backward pass costs about
+three times that of :class:`SmallCNN` (``benchmarks/throughput.py``), and the trainee's networks are trained on
+every sample three times per iteration (value regression, imitation, and the rollout's forward pass).
+"""
+
+from collections.abc import Sequence
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.preprocessing import get_flattened_obs_dim, is_image_space
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.type_aliases import TensorDict
+from torch import nn
+
+
+class SmallCNN(BaseFeaturesExtractor):
+    """A two-layer CNN whose first layer embeds non-overlapping patches (as a ViT's patch embedding does).
+
+    With ``patch_size`` equal to an image's tile size (6 px in the gridworlds) the first layer sees exactly one
+    cell per output position, and the second layer (3×3, stride 1) relates neighbouring cells.
+
+    :param observation_space: Channel-first image space (``VecTransposeImage`` has already moved the channels)
+    :param features_dim: Number of output features
+    :param patch_size: Kernel size and stride of the first convolution
+    :param channels: Output channels of the two convolutions
+    :param normalized_image: Whether the image is already in [0, 1] (disables the uint8 checks)
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Box,
+        features_dim: int = 128,
+        patch_size: int = 6,
+        channels: Sequence[int] = (16, 32),
+        normalized_image: bool = False,
+    ) -> None:
+        if not is_image_space(observation_space, check_channels=False, normalized_image=normalized_image):
+            raise ValueError(
+                f"SmallCNN needs a channel-first image space (uint8 Box in [0, 255] unless normalized_image=True), "
+                f"got {observation_space}. Use a flattening extractor for vector observations."
+            )
+        super().__init__(observation_space, features_dim)
+        n_channels, height, width = observation_space.shape
+        if min(height, width) < patch_size + 2:
+            raise ValueError(
+                f"SmallCNN(patch_size={patch_size}) needs images of at least {patch_size + 2} px a side, got "
+                f"{height}×{width}: pass a smaller patch_size."
+            )
+        first, second = channels
+        self.cnn = nn.Sequential(
+            nn.Conv2d(n_channels, first, kernel_size=patch_size, stride=patch_size),
+            nn.ReLU(),
+            nn.Conv2d(first, second, kernel_size=3, stride=1),
+            nn.ReLU(),
+            nn.Flatten(),
+        )
+        with th.no_grad():
+            n_flatten = self.cnn(th.zeros(1, *observation_space.shape)).shape[1]
+        self.linear = nn.Sequential(nn.Linear(n_flatten, features_dim), nn.ReLU())
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.linear(self.cnn(observations))
+
+
+class SmallCNNCombinedExtractor(BaseFeaturesExtractor):
+    """SB3's ``CombinedExtractor`` for Dict observations, with :class:`SmallCNN` in place of ``NatureCNN``.
+
+    Image keys go through their own :class:`SmallCNN`, vector keys are flattened, and the results are concatenated
+    (the structure of SB3's ``CombinedExtractor``, MIT licence).
+
+    :param observation_space: Dict observation space
+    :param cnn_output_dim: Number of features of each image key
+    :param patch_size: First-layer patch size of each :class:`SmallCNN`
+    :param normalized_image: Whether images are already in [0, 1]
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        cnn_output_dim: int = 128,
+        patch_size: int = 6,
+        normalized_image: bool = False,
+    ) -> None:
+        extractors: dict[str, nn.Module] = {}
+        total = 0
+        for key, subspace in observation_space.spaces.items():
+            if is_image_space(subspace, normalized_image=normalized_image):
+                extractors[key] = SmallCNN(subspace, cnn_output_dim, patch_size, normalized_image=normalized_image)
+                total += cnn_output_dim
+            else:
+                extractors[key] = nn.Flatten()
+                total += get_flattened_obs_dim(subspace)
+        super().__init__(observation_space, features_dim=total)
+        self.extractors = nn.ModuleDict(extractors)
+
+    def forward(self, observations: TensorDict) -> th.Tensor:
+        return th.cat([extractor(observations[key]) for key, extractor in self.extractors.items()], dim=1)
