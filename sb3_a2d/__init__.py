@@ -1,11 +1,12 @@
 import os
 
 from sb3_a2d.a2d import A2D
-from sb3_a2d.common.asymmetric.policies import A2DPolicy
+from sb3_a2d.asym_ppo import AsymmetricPPO
+from sb3_a2d.common.asymmetric.policies import A2DPolicy, AsymmetricActorCriticPolicy
 from sb3_a2d.common.callbacks import A2DEvalCallback
 
 version_file = os.path.join(os.path.dirname(__file__), "version.txt")
 with open(version_file) as file_handler:
     __version__ = file_handler.read().strip()
 
-__all__ = ["A2D", "A2DEvalCallback", "A2DPolicy", "__version__"]
+__all__ = ["A2D", "A2DEvalCallback", "A2DPolicy", "AsymmetricActorCriticPolicy", "AsymmetricPPO", "__version__"]

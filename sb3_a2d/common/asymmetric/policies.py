@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy, MultiInputActorCriticPolicy
 from stable_baselines3.common.preprocessing import get_action_dim, preprocess_obs
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, create_mlp
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, MlpExtractor, create_mlp
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
@@ -203,3 +203,70 @@ class A2DPolicy(BasePolicy):
         return self.expert.predict(
             select_keys(observation, self.expert_keys, who="expert"), state, episode_start, deterministic
         )
+
+
+class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
+    """An actor-critic whose actor and value function read different keys of a Dict observation.
+
+    The actor (what gets deployed) reads ``actor_keys``, e.g. the image; the value function, used only in training,
+    reads ``critic_keys``, e.g. the simulator's state (the asymmetric actor-critic of Pinto et al., 2018, the
+    paper's "RL (Asym)"). Each part has its own features extractor of ``features_extractor_class`` on its own
+    sub-Dict; ``predict`` needs only the actor's keys.
+
+    :param observation_space: The env's Dict observation space
+    :param action_space: Action space
+    :param lr_schedule: Learning rate schedule
+    :param actor_keys: Keys the actor reads
+    :param critic_keys: Keys the value function reads
+    :param kwargs: ``MultiInputActorCriticPolicy`` arguments (``share_features_extractor`` must stay False)
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        actor_keys: Sequence[str] = ("image",),
+        critic_keys: Sequence[str] = ("state",),
+        **kwargs: Any,
+    ) -> None:
+        if kwargs.pop("share_features_extractor", False):
+            raise ValueError("An asymmetric actor-critic cannot share its features extractor: its parts read different keys.")
+        if not isinstance(observation_space, spaces.Dict):
+            raise ValueError(
+                f"An asymmetric actor-critic needs a Dict observation space holding actor_keys={list(actor_keys)} and "
+                f"critic_keys={list(critic_keys)}, got {observation_space}."
+            )
+        for who, keys in (("actor", actor_keys), ("critic", critic_keys)):
+            missing = [key for key in keys if key not in observation_space.spaces]
+            if not keys or missing:
+                raise ValueError(
+                    f"{who}_keys={list(keys)} must be a non-empty subset of the observation keys "
+                    f"{list(observation_space.spaces)}; not found: {missing}"
+                )
+        # Read by _build, which the parent's __init__ calls (plain attributes may be set before nn.Module.__init__)
+        self.actor_keys = tuple(actor_keys)
+        self.critic_keys = tuple(critic_keys)
+        super().__init__(observation_space, action_space, lr_schedule, share_features_extractor=False, **kwargs)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        # The parent built both extractors on the whole Dict; rebuild each on its own keys before the heads
+        def extractor(keys: tuple[str, ...]) -> BaseFeaturesExtractor:
+            return self.features_extractor_class(sub_space(self.observation_space, keys), **self.features_extractor_kwargs)
+
+        self.pi_features_extractor = self.features_extractor = extractor(self.actor_keys)
+        self.vf_features_extractor = extractor(self.critic_keys)
+        self.features_dim = self.pi_features_extractor.features_dim
+        super()._build(lr_schedule)
+
+    def _build_mlp_extractor(self) -> None:
+        self.mlp_extractor = MlpExtractor(
+            self.pi_features_extractor.features_dim, self.net_arch, self.activation_fn, device=self.device
+        )
+        critic = MlpExtractor(self.vf_features_extractor.features_dim, self.net_arch, self.activation_fn, device=self.device)
+        self.mlp_extractor.value_net = critic.value_net
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(actor_keys=self.actor_keys, critic_keys=self.critic_keys)
+        return data

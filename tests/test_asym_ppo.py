@@ -1,0 +1,90 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+import a2d_envs  # noqa: F401
+from sb3_a2d import AsymmetricActorCriticPolicy, AsymmetricPPO
+from tests.dict_envs import TargetReachEnv
+
+
+def tiger_door():
+    return gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state", "image"))
+
+
+def test_each_part_reads_only_its_keys():
+    model = AsymmetricPPO("MultiInputPolicy", tiger_door(), n_steps=64, seed=0)
+    assert isinstance(model.policy, AsymmetricActorCriticPolicy)
+    assert model.actor_keys == ("image",) and model.critic_keys == ("state",)
+    obs = model.env.reset()
+    tensor, _ = model.policy.obs_to_tensor(obs)
+    other = {key: value.clone() for key, value in tensor.items()}
+    other["image"] = th.randint(0, 256, other["image"].shape, dtype=other["image"].dtype).float()
+    other["state"] = th.rand_like(other["state"])
+    with th.no_grad():
+        # Changing the image moves the action distribution but not the value, and the other way round for state
+        value, _, _ = model.policy.evaluate_actions(tensor, th.zeros(1))
+        value_new_image, _, _ = model.policy.evaluate_actions({**tensor, "image": other["image"]}, th.zeros(1))
+        assert th.equal(value, value_new_image)
+        logits = model.policy.get_distribution(tensor).distribution.logits
+        logits_new_state = model.policy.get_distribution({**tensor, "state": other["state"]}).distribution.logits
+        assert th.equal(logits, logits_new_state)
+        assert not th.equal(logits, model.policy.get_distribution({**tensor, "image": other["image"]}).distribution.logits)
+        assert not th.equal(value, model.policy.predict_values({**tensor, "state": other["state"]}))
+    # The features extractors hold exactly their own keys
+    assert list(model.policy.pi_features_extractor.extractors) == ["image"]
+    assert list(model.policy.vf_features_extractor.extractors) == ["state"]
+
+
+def test_learns_like_ppo():
+    # The actor reads the target (state), the value function only the position: the actor can solve the task
+    env = make_vec_env(lambda: TargetReachEnv("discrete"), n_envs=4, seed=0)
+    model = AsymmetricPPO(
+        "MultiInputPolicy", env, actor_keys=("state",), critic_keys=("obs",), n_steps=64, batch_size=64, seed=0
+    )
+    before, _ = evaluate_policy(model, env, n_eval_episodes=20)
+    model.learn(12_000)
+    after, _ = evaluate_policy(model, env, n_eval_episodes=20)
+    # Random-ish start: about -12; walking straight to the target costs -(1 + 0.75 + 0.5 + 0.25) = -2.5
+    assert before < -6.0
+    assert after > -4.0
+
+
+def test_save_load_and_deploy_on_actor_keys_only(tmp_path):
+    env = tiger_door()
+    model = AsymmetricPPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0)
+    model.learn(128)
+    observations = [env.reset(seed=seed)[0] for seed in range(5)]
+    expected = [model.predict(obs, deterministic=True)[0] for obs in observations]
+    model.save(tmp_path / "asym")
+    loaded = AsymmetricPPO.load(tmp_path / "asym", env=env)
+    assert loaded.actor_keys == ("image",) and loaded.critic_keys == ("state",)
+    for obs, action in zip(observations, expected):
+        assert loaded.predict(obs, deterministic=True)[0] == action
+    for old, new in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values()):
+        assert th.equal(old, new)
+    loaded.learn(64, reset_num_timesteps=False)  # the optimizer came back too
+
+    model.policy.save(tmp_path / "actor_policy")
+    policy = AsymmetricActorCriticPolicy.load(tmp_path / "actor_policy")
+    for obs, action in zip(observations, expected):
+        assert policy.predict({"image": obs["image"]}, deterministic=True)[0] == action
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="not found: \\['depth'\\]"):
+        AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("depth",))
+    with pytest.raises(ValueError, match="given twice"):
+        AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("image",), policy_kwargs=dict(actor_keys=("state",)))
+    with pytest.raises(ValueError, match="cannot share"):
+        AsymmetricPPO("MultiInputPolicy", tiger_door(), policy_kwargs=dict(share_features_extractor=True))
+    with pytest.raises(ValueError, match="needs a Dict observation space"):
+        AsymmetricActorCriticPolicy(gym.spaces.Box(0, 1, (3,)), gym.spaces.Discrete(2), lambda _: 3e-4)
+    # Keys given only in policy_kwargs are honoured
+    model = AsymmetricPPO(
+        "MultiInputPolicy", tiger_door(), policy_kwargs=dict(actor_keys=("image",), critic_keys=("image", "state"))
+    )
+    assert model.critic_keys == ("image", "state")
+    assert np.isfinite(model.policy.predict_values(model.policy.obs_to_tensor(model.env.reset())[0]).item())
