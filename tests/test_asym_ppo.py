@@ -88,3 +88,21 @@ def test_bad_input():
     )
     assert model.critic_keys == ("image", "state")
     assert np.isfinite(model.policy.predict_values(model.policy.obs_to_tensor(model.env.reset())[0]).item())
+
+
+def test_actor_and_critic_extractors_can_differ():
+    path = "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
+    model = AsymmetricPPO(
+        "MultiInputPolicy",
+        tiger_door(),
+        policy_kwargs=dict(
+            features_extractor_class=path,
+            features_extractor_kwargs=dict(cnn_output_dim=32),
+            critic_features_extractor_class="stable_baselines3.common.torch_layers.CombinedExtractor",
+            critic_features_extractor_kwargs={},
+        ),
+    )
+    assert type(model.policy.pi_features_extractor).__name__ == "SmallCNNCombinedExtractor"
+    assert model.policy.pi_features_extractor.features_dim == 32
+    assert type(model.policy.vf_features_extractor).__name__ == "CombinedExtractor"
+    assert model.policy.vf_features_extractor.features_dim == 30  # Tiger Door's state vector

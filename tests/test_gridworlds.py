@@ -115,9 +115,7 @@ def _tiger_door_spec() -> Spec:
 
 def _corridor_spec(number: int, mdp: float, pomdp: float, blind: float) -> Spec:
     left_x, right_x = 4 - number, 4 + number
-    rows = tuple(
-        "".join("." if y in (3, 4) and left_x <= x <= right_x else "#" for x in range(9)) for y in range(9)
-    )
+    rows = tuple("".join("." if y in (3, 4) and left_x <= x <= right_x else "#" for x in range(9)) for y in range(9))
     left, right = frozenset({(left_x, 3), (left_x, 4)}), frozenset({(right_x, 3), (right_x, 4)})
     return Spec(
         env_id=f"a2d_envs/TigerDoor{number}-v0",
@@ -225,8 +223,7 @@ def optimal_value(spec: Spec, knows_layout: str, horizon: int = 100) -> float:
     for _ in range(horizon):
         new_value = {
             state: max(
-                sum(p * (r + (value[nxt] if nxt is not None else 0.0)) for p, r, nxt in results)
-                for results in per_action
+                sum(p * (r + (value[nxt] if nxt is not None else 0.0)) for p, r, nxt in results) for results in per_action
             )
             for state, per_action in outcomes.items()
         }
@@ -278,7 +275,7 @@ def route(actions: list[int]) -> Policy:
 def frozen_lake_expert(obs: dict, t: int) -> int:
     spec = SPECS["FrozenLake"]
     hazard = spec.layouts[layout_index(spec, obs["state"])][1]
-    (_, hazard_y), = hazard
+    ((_, hazard_y),) = hazard
     # Straight across (4 moves) unless the weak ice is on row 3; then over row 2 (6 moves)
     actions = [UP, RIGHT, RIGHT, RIGHT, RIGHT, DOWN] if hazard_y == 3 else [RIGHT] * 4
     return actions[t]

@@ -218,7 +218,11 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
     :param lr_schedule: Learning rate schedule
     :param actor_keys: Keys the actor reads
     :param critic_keys: Keys the value function reads
-    :param kwargs: ``MultiInputActorCriticPolicy`` arguments (``share_features_extractor`` must stay False)
+    :param critic_features_extractor_class: Features extractor of the value function (default: the actor's
+        ``features_extractor_class``), or its dotted path
+    :param critic_features_extractor_kwargs: Its keyword arguments (default: the actor's)
+    :param kwargs: ``MultiInputActorCriticPolicy`` arguments (``share_features_extractor`` must stay False);
+        ``features_extractor_class`` may be a dotted path
     """
 
     def __init__(
@@ -228,6 +232,8 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         lr_schedule: Schedule,
         actor_keys: Sequence[str] = ("image",),
         critic_keys: Sequence[str] = ("state",),
+        critic_features_extractor_class: Union[None, str, type[BaseFeaturesExtractor]] = None,
+        critic_features_extractor_kwargs: Optional[dict[str, Any]] = None,
         **kwargs: Any,
     ) -> None:
         if kwargs.pop("share_features_extractor", False):
@@ -247,15 +253,24 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         # Read by _build, which the parent's __init__ calls (plain attributes may be set before nn.Module.__init__)
         self.actor_keys = tuple(actor_keys)
         self.critic_keys = tuple(critic_keys)
+        if "features_extractor_class" in kwargs:
+            kwargs["features_extractor_class"] = import_class(kwargs["features_extractor_class"])
+        self.critic_features_extractor_class = import_class(
+            critic_features_extractor_class or kwargs.get("features_extractor_class", CombinedExtractor)
+        )
+        self.critic_features_extractor_kwargs = critic_features_extractor_kwargs
         super().__init__(observation_space, action_space, lr_schedule, share_features_extractor=False, **kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:
         # The parent built both extractors on the whole Dict; rebuild each on its own keys before the heads
-        def extractor(keys: tuple[str, ...]) -> BaseFeaturesExtractor:
-            return self.features_extractor_class(sub_space(self.observation_space, keys), **self.features_extractor_kwargs)
-
-        self.pi_features_extractor = self.features_extractor = extractor(self.actor_keys)
-        self.vf_features_extractor = extractor(self.critic_keys)
+        self.pi_features_extractor = self.features_extractor = self.features_extractor_class(
+            sub_space(self.observation_space, self.actor_keys), **self.features_extractor_kwargs
+        )
+        critic_kwargs = self.critic_features_extractor_kwargs
+        self.vf_features_extractor = self.critic_features_extractor_class(
+            sub_space(self.observation_space, self.critic_keys),
+            **(self.features_extractor_kwargs if critic_kwargs is None else critic_kwargs),
+        )
         self.features_dim = self.pi_features_extractor.features_dim
         super()._build(lr_schedule)
 
@@ -268,5 +283,10 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
-        data.update(actor_keys=self.actor_keys, critic_keys=self.critic_keys)
+        data.update(
+            actor_keys=self.actor_keys,
+            critic_keys=self.critic_keys,
+            critic_features_extractor_class=self.critic_features_extractor_class,
+            critic_features_extractor_kwargs=self.critic_features_extractor_kwargs,
+        )
         return data
