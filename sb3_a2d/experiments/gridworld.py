@@ -1,0 +1,444 @@
+"""Reproduce the paper's gridworld results (Figs. 3-5, appendix B): every method, resumable, in parallel.
+
+    python -m sb3_a2d.experiments.gridworld --env TigerDoor FrozenLake --methods main --seeds 5 \\
+        --budget 400000 --workers 2 --out results/gridworld
+    python -m sb3_a2d.experiments.gridworld plot --results results/gridworld --out docs/results
+
+Each (env, method, seed) run writes ``progress.csv`` (one row per evaluation) and, when finished, ``result.json``
+into ``<out>/<env>/<method>/seed_<seed>/``; runs with a ``result.json`` are skipped, so an interrupted command
+picks up where it stopped. Hyperparameters come from the package's rl-zoo files (``zoo_configs/<algo>.yml``, the
+entries ``python -m sb3_a2d.train`` uses); ``--set key=value`` overrides them (and names the run folder).
+"""
+
+import argparse
+import csv
+import json
+import multiprocessing
+import queue
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+import torch as th
+import yaml
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
+
+#: Gridworld short names (``--env``) and their Gymnasium ids
+ENVS = {name: f"a2d_envs/{name}-v0" for name in ("FrozenLake", "TigerDoor", "TigerDoor1", "TigerDoor2", "TigerDoor3")}
+
+
+@dataclass(frozen=True)
+class Method:
+    """One curve of the paper's figures.
+
+    :param label: The paper's name
+    :param algo: rl-zoo algorithm whose ``zoo_configs`` entry holds the hyperparameters
+    :param observation_keys: Keys the env returns
+    :param hyperparams: Entry overrides (before rl-zoo's conversion)
+    :param needs_expert: Whether it starts from the RL (MDP) expert of the same env and seed
+    :param sees_state: Whether the evaluated policy sees the full state (its target is then the MDP optimum)
+    """
+
+    label: str
+    algo: str
+    observation_keys: tuple[str, ...]
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    needs_expert: bool = False
+    sees_state: bool = False
+
+
+METHODS: dict[str, Method] = {
+    "rl_mdp": Method("RL (MDP)", "ppo", ("state",), sees_state=True),
+    "rl_image": Method("RL (Image)", "ppo", ("image",)),
+    "rl_compact": Method("RL (Compact)", "ppo", ("compact",)),
+    "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "image"), {"actor_keys": ["image"], "critic_keys": ["state"]}),
+    "ail": Method("AIL", "a2d", ("state", "image"), {"trainee_keys": ["image"], "train_expert": False}, needs_expert=True),
+    "pre_enc": Method(
+        "Pre-Enc", "asym_ppo", ("state", "image"), {"actor_keys": ["image"], "critic_keys": ["state"]}, needs_expert=True
+    ),
+    "a2d_image": Method("A2D (Image)", "a2d", ("state", "image"), {"trainee_keys": ["image"]}),
+    "a2d_compact": Method("A2D (Compact)", "a2d", ("state", "compact"), {"trainee_keys": ["compact"]}),
+    "a2d_compact_q": Method("A2D (Compact, Q)", "a2d", ("state", "compact"), {"trainee_keys": ["compact"], "use_q": True}),
+}
+#: ``--methods main``: the paper's Fig. 3; ``all``: every method above
+METHOD_GROUPS = {
+    "main": ("rl_mdp", "rl_asym", "ail", "pre_enc", "rl_image", "a2d_image", "a2d_compact"),
+    "all": tuple(METHODS),
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One (env, method, seed) run and every setting it uses."""
+
+    env: str
+    method: str
+    seed: int
+    budget: Optional[int]
+    out: str
+    overrides: tuple[tuple[str, Any], ...] = ()
+    eval_freq: int = 20_000
+    eval_interactions: int = 2000
+    eval_episodes: int = 500
+    final_eval_episodes: int = 2000
+    expert_budget: int = 80_000
+    pretrain_samples: int = 10_000
+    pretrain_epochs: int = 100
+
+    @property
+    def method_folder(self) -> str:
+        suffix = "".join(f"@{key}={value}" for key, value in self.overrides)
+        return self.method + suffix
+
+    @property
+    def folder(self) -> Path:
+        return Path(self.out) / self.env / self.method_folder / f"seed_{self.seed}"
+
+    @property
+    def expert_folder(self) -> Path:
+        """Where the RL (MDP) run of this env and seed leaves the expert that AIL and Pre-Enc start from."""
+        return Path(self.out) / self.env / "rl_mdp" / f"seed_{self.seed}"
+
+    @property
+    def finished(self) -> bool:
+        return (self.folder / "result.json").is_file()
+
+
+PROGRESS_COLUMNS = (
+    "interactions",
+    "own_interactions",
+    "trainee_return",
+    "trainee_return_se",
+    "trainee_episodes",
+    "deterministic_return",
+    "expert_return",
+    "divergence",
+    "beta",
+    "wall_clock_s",
+)
+
+
+class GridworldEvalCallback(BaseCallback):
+    """Evaluates every ``eval_freq`` interactions and appends a row to ``progress.csv``; saves the expert of an
+    RL (MDP) run once it has spent ``expert_budget`` interactions.
+
+    :param spec: The run
+    :param eval_env: Evaluation VecEnv with the method's keys
+    :param offset: Interactions spent before this run started (the expert's, for AIL and Pre-Enc)
+    :param progress: Queue receiving ``(run folder, new interactions)`` for the command's progress bar
+    """
+
+    def __init__(self, spec: RunSpec, eval_env: VecEnv, offset: int, progress: Optional[Any] = None) -> None:
+        super().__init__()
+        self.spec = spec
+        self.eval_env = eval_env
+        self.offset = offset
+        self.progress = progress
+        self.next_eval = 0
+        self.reported = 0
+        self.start = time.perf_counter()
+        self.expert_saved = False
+
+    def _on_training_start(self) -> None:
+        self.spec.folder.mkdir(parents=True, exist_ok=True)
+        with open(self.spec.folder / "progress.csv", "w", newline="") as file:
+            csv.writer(file).writerow(PROGRESS_COLUMNS)
+        self.evaluate()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.progress is not None:
+            self.progress.put((str(self.spec.folder), self.num_timesteps - self.reported))
+            self.reported = self.num_timesteps
+        if self.spec.method == "rl_mdp" and not self.expert_saved and self.num_timesteps >= self.spec.expert_budget:
+            self.model.save(self.spec.folder / "expert")
+            with open(self.spec.folder / "expert.json", "w") as file:
+                json.dump({"interactions": self.num_timesteps}, file)
+            self.expert_saved = True
+        if self.num_timesteps >= self.next_eval:
+            self.evaluate()
+
+    def _on_training_end(self) -> None:
+        if self.num_timesteps > self.next_eval - self.spec.eval_freq:
+            self.evaluate()
+
+    def evaluate(self) -> dict[str, float]:
+        """One evaluation row: the stochastic policy as the paper reports it, plus diagnostics."""
+        row = evaluate_model(self.model, self.eval_env, self.spec, self.spec.eval_episodes, self.spec.eval_interactions)
+        row.update(
+            interactions=self.offset + self.num_timesteps,
+            own_interactions=self.num_timesteps,
+            wall_clock_s=round(time.perf_counter() - self.start, 2),
+        )
+        with open(self.spec.folder / "progress.csv", "a", newline="") as file:
+            csv.writer(file).writerow([row[column] for column in PROGRESS_COLUMNS])
+        self.next_eval = self.num_timesteps + self.spec.eval_freq
+        return row
+
+
+def evaluate_model(
+    model: Any, eval_env: VecEnv, spec: RunSpec, max_episodes: int, max_interactions: Optional[int]
+) -> dict[str, float]:
+    """The deployed policy's stochastic and deterministic returns, and, for A2D, its expert's and F(psi)."""
+    from sb3_a2d import A2D
+    from sb3_a2d.experiments.evaluation import evaluate_returns
+
+    if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
+        sync_envs_normalization(model.get_env(), eval_env)
+
+    def trainee(observation: dict, deterministic: bool) -> np.ndarray:
+        return model.predict(observation, deterministic=deterministic)[0]
+
+    stochastic = evaluate_returns(trainee, eval_env, False, max_episodes, max_interactions)
+    deterministic = evaluate_returns(trainee, eval_env, True, min(100, max_episodes), max_interactions)
+    row = {
+        "trainee_return": stochastic.mean,
+        "trainee_return_se": stochastic.standard_error,
+        "trainee_episodes": len(stochastic.returns),
+        "deterministic_return": deterministic.mean,
+        "expert_return": float("nan"),
+        "divergence": float("nan"),
+        "beta": float("nan"),
+    }
+    if isinstance(model, A2D):
+
+        def expert(observation: dict, deterministic: bool) -> np.ndarray:
+            return model.predict_expert(observation, deterministic=deterministic)[0]
+
+        row.update(
+            expert_return=evaluate_returns(expert, eval_env, False, max_episodes, max_interactions).mean,
+            divergence=model.divergence,
+            beta=model.beta,
+        )
+    return row
+
+
+def build_model(spec: RunSpec) -> tuple[Any, VecEnv, int]:
+    """The method's model on its training env, its evaluation env, and the interactions spent before it started."""
+    from sb3_a2d.zoo import load_zoo_config, register_zoo_algorithms
+
+    register_zoo_algorithms()
+    import rl_zoo3
+
+    method = METHODS[spec.method]
+    env_id = ENVS[spec.env]
+    hyperparams = {**method.hyperparams, **dict(spec.overrides)}
+    offset = 0
+    pretrained: Optional[Path] = None
+    if method.needs_expert:
+        with open(spec.expert_folder / "expert.json") as file:
+            offset = json.load(file)["interactions"]
+        if spec.method == "ail":
+            hyperparams["expert"] = str(spec.expert_folder / "expert.zip")
+    config = load_zoo_config(
+        method.algo, env_id, hyperparams=hyperparams, env_kwargs={"observation_keys": list(method.observation_keys)}
+    )
+    env = config.make_vec_env(seed=spec.seed)
+    eval_env = config.make_vec_env(n_envs=16, seed=10_000 + spec.seed, eval_env=True)
+    kwargs = dict(config.hyperparams)
+    if spec.method == "pre_enc":
+        pretrained, samples = pretrain_encoder(spec, config, env)
+        offset += samples
+        policy_kwargs = dict(kwargs.get("policy_kwargs") or {})
+        policy_kwargs.update(
+            features_extractor_class="sb3_a2d.experiments.pre_enc.PretrainedStateEncoder",
+            features_extractor_kwargs={"encoder_path": str(pretrained), "state_dim": env.observation_space["state"].shape[0]},
+            critic_features_extractor_class="stable_baselines3.common.torch_layers.CombinedExtractor",
+            critic_features_extractor_kwargs={},
+        )
+        kwargs["policy_kwargs"] = policy_kwargs
+    model = rl_zoo3.ALGOS[method.algo](env=env, seed=spec.seed, device="cpu", verbose=0, **kwargs)
+    return model, eval_env, offset
+
+
+def pretrain_encoder(spec: RunSpec, config: Any, env: VecEnv) -> tuple[Path, int]:
+    """Pre-Enc's encoder, fitted on ``pretrain_samples`` interactions of the RL (MDP) expert; returns its file and
+    the interactions those rollouts cost."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.preprocessing import is_image_space
+    from gymnasium import spaces
+
+    from sb3_a2d.experiments.pre_enc import collect_expert_data, pretrain_state_encoder
+
+    expert = PPO.load(spec.expert_folder / "expert.zip", device="cpu")
+
+    def predict(observation: dict, deterministic: bool) -> np.ndarray:
+        return expert.predict({"state": observation["state"]}, deterministic=deterministic)[0]
+
+    image_keys = tuple(key for key, space in env.observation_space.spaces.items() if is_image_space(space))
+    data_env = config.make_vec_env(n_envs=8, seed=20_000 + spec.seed, eval_env=True)
+    images, states = collect_expert_data(predict, data_env, image_keys, spec.pretrain_samples)
+    image_space = spaces.Dict({key: env.observation_space[key] for key in image_keys})
+    encoder, error = pretrain_state_encoder(images, states, image_space, epochs=spec.pretrain_epochs, seed=spec.seed)
+    spec.folder.mkdir(parents=True, exist_ok=True)
+    path = spec.folder / "encoder.pt"
+    th.save(encoder.state_dict(), path)
+    with open(spec.folder / "encoder.json", "w") as file:
+        json.dump({"samples": spec.pretrain_samples, "epochs": spec.pretrain_epochs, "train_mse": error}, file)
+    return path, spec.pretrain_samples
+
+
+def run(spec: RunSpec, progress: Optional[Any] = None) -> dict[str, Any]:
+    """Train and evaluate one run; write ``progress.csv`` and ``result.json``. Returns the result."""
+    th.set_num_threads(1)
+    start = time.perf_counter()
+    model, eval_env, offset = build_model(spec)
+    from sb3_a2d.zoo import load_zoo_config
+
+    budget = spec.budget or load_zoo_config(METHODS[spec.method].algo, ENVS[spec.env]).n_timesteps
+    callback = GridworldEvalCallback(spec, eval_env, offset, progress)
+    model.learn(budget, callback=callback)
+    final = evaluate_model(model, eval_env, spec, spec.final_eval_episodes, None)
+    result = {
+        **{f"final_{key}": value for key, value in final.items()},
+        "interactions": offset + model.num_timesteps,
+        "own_interactions": model.num_timesteps,
+        "offset": offset,
+        "wall_clock_s": round(time.perf_counter() - start, 1),
+        "spec": asdict(spec),
+    }
+    with open(spec.folder / "result.json", "w") as file:
+        json.dump(result, file, indent=1)
+    if progress is not None:
+        progress.put((str(spec.folder), model.num_timesteps - callback.reported))
+    return result
+
+
+def parse_overrides(pairs: Sequence[str]) -> tuple[tuple[str, Any], ...]:
+    """``["gae_lambda=0.5", ...]`` → ``(("gae_lambda", 0.5), ...)`` with YAML-typed values."""
+    overrides = []
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set expects key=value (e.g. --set gae_lambda=0.5), got {pair!r}")
+        overrides.append((key, yaml.safe_load(value)))
+    return tuple(overrides)
+
+
+def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
+    """The requested runs, with the RL (MDP) runs that AIL / Pre-Enc start from added where needed."""
+    unknown_envs = [env for env in args.env if env not in ENVS]
+    if unknown_envs:
+        raise SystemExit(f"Unknown env {unknown_envs}: choose from {list(ENVS)}")
+    methods: list[str] = []
+    for name in args.methods.split(","):
+        names = METHOD_GROUPS.get(name, (name,))
+        unknown = [method for method in names if method not in METHODS]
+        if unknown:
+            raise SystemExit(f"Unknown method {unknown}: choose from {list(METHODS)} or a group {list(METHOD_GROUPS)}")
+        methods += [method for method in names if method not in methods]
+    if any(METHODS[method].needs_expert for method in methods) and "rl_mdp" not in methods:
+        methods.insert(0, "rl_mdp")  # AIL and Pre-Enc start from its expert
+    if args.budget is not None and args.budget < args.expert_budget and "rl_mdp" in methods:
+        raise SystemExit(f"--budget {args.budget} is below --expert-budget {args.expert_budget}: RL (MDP) would not reach it")
+    overrides = parse_overrides(args.set)
+    settings = dict(
+        budget=args.budget,
+        out=str(args.out),
+        eval_freq=args.eval_freq,
+        eval_interactions=args.eval_interactions,
+        eval_episodes=args.eval_episodes,
+        final_eval_episodes=args.final_eval_episodes,
+        expert_budget=args.expert_budget,
+        pretrain_samples=args.pretrain_samples,
+        pretrain_epochs=args.pretrain_epochs,
+    )
+    return [
+        RunSpec(env, method, seed, overrides=overrides if method != "rl_mdp" else (), **settings)
+        for env in args.env
+        for method in methods
+        for seed in range(args.first_seed, args.first_seed + args.seeds)
+    ]
+
+
+def run_all(specs: list[RunSpec], workers: int) -> float:
+    """Run every unfinished spec (RL (MDP) first, as others may need its expert); returns the wall-clock seconds."""
+    from tqdm.auto import tqdm
+
+    todo = [spec for spec in specs if not spec.finished]
+    skipped = len(specs) - len(todo)
+    if skipped:
+        print(f"Skipping {skipped} finished run(s)")
+    start = time.perf_counter()
+    if not todo:
+        return 0.0
+    total = sum(spec.budget or 0 for spec in todo) or None
+    context = multiprocessing.get_context("spawn")
+    with context.Manager() as manager, ProcessPoolExecutor(workers, mp_context=context) as pool:
+        progress = manager.Queue()
+        bar = tqdm(total=total, unit="step", desc=f"{len(todo)} runs", dynamic_ncols=True)
+        pending = {pool.submit(run, spec, progress): spec for spec in todo if not METHODS[spec.method].needs_expert}
+        waiting = [spec for spec in todo if METHODS[spec.method].needs_expert]
+        failures: list[str] = []
+        while pending:
+            done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+            for future in done:
+                spec = pending.pop(future)
+                error = future.exception()
+                if error is not None:
+                    failures.append(f"{spec.folder}: {type(error).__name__}: {error}")
+                bar.set_postfix_str(f"done {spec.env}/{spec.method_folder}/seed {spec.seed}")
+            # Runs that need an expert start as soon as the expert of their env and seed exists
+            for spec in [spec for spec in waiting if (spec.expert_folder / "expert.json").is_file()]:
+                waiting.remove(spec)
+                pending[pool.submit(run, spec, progress)] = spec
+            if not pending and waiting:
+                failures += [f"{spec.folder}: no RL (MDP) expert at {spec.expert_folder}" for spec in waiting]
+                waiting = []
+            try:
+                while True:
+                    bar.update(progress.get_nowait()[1])
+            except queue.Empty:
+                pass
+        bar.close()
+    seconds = time.perf_counter() - start
+    if failures:
+        raise RuntimeError("Some runs failed (finished runs are kept; rerun to retry):\n" + "\n".join(failures))
+    return seconds
+
+
+def run_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_a2d.experiments.gridworld", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--env", nargs="+", default=["FrozenLake", "TigerDoor"], help=f"from {list(ENVS)}")
+    parser.add_argument("--methods", default="main", help=f"comma-separated, from {list(METHODS)}, or main / all")
+    parser.add_argument("--seeds", type=int, default=1, help="number of seeds")
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--budget", type=int, default=None, help="interactions per run (default: the zoo entry's)")
+    parser.add_argument("--workers", type=int, default=1, help="parallel runs (one process and one torch thread each)")
+    parser.add_argument("--out", type=Path, default=Path("results/gridworld"))
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="hyperparameter overrides")
+    parser.add_argument("--eval-freq", type=int, default=20_000)
+    parser.add_argument("--eval-interactions", type=int, default=2000, help="per evaluation (the paper: 2000)")
+    parser.add_argument("--eval-episodes", type=int, default=500, help="at most, per evaluation")
+    parser.add_argument("--final-eval-episodes", type=int, default=2000)
+    parser.add_argument("--expert-budget", type=int, default=80_000, help="RL (MDP) interactions AIL/Pre-Enc start from")
+    parser.add_argument("--pretrain-samples", type=int, default=10_000, help="Pre-Enc's expert interactions")
+    parser.add_argument("--pretrain-epochs", type=int, default=100)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "plot":
+        from sb3_a2d.experiments.plots import main as plot_main
+
+        plot_main(argv[1:])
+        return
+    args = run_parser().parse_args(argv)
+    specs = plan_runs(args)
+    seconds = run_all(specs, args.workers)
+    print(f"{len(specs)} run(s) in {args.out}; this command took {seconds / 60:.1f} min")
+
+
+if __name__ == "__main__":
+    main()
