@@ -1,0 +1,128 @@
+"""``python -m sb3_a2d.train`` and ``python -m sb3_a2d.enjoy``: rl-zoo3's own ``train`` and ``enjoy`` with this
+package's algorithms and envs registered, and a few defaults changed (every rl-zoo flag works as documented there).
+
+``train``, compared with ``python -m rl_zoo3.train``:
+
+- ``-conf`` defaults to this package's ``zoo_configs/<algo>.yml`` (see :func:`sb3_a2d.zoo.default_config_file`);
+- a progress bar is on (``--no-progress`` turns it off) and TensorBoard logs go to ``<log folder>/tensorboard``
+  (``-tb`` moves them, ``--no-tensorboard`` turns them off); neither applies to ``--optimize``;
+- the experiment manager is :class:`sb3_a2d.zoo.A2DExperimentManager` (stochastic evaluation on the gridworlds,
+  expert return logged, images never normalised, a summary printed at the end).
+
+``enjoy``, compared with ``python -m rl_zoo3.enjoy``:
+
+- ``-f`` defaults to ``logs`` (where ``train`` writes; rl-zoo's default looks for downloadable agents);
+- on envs that cannot render for people (``"human"`` is not among their render modes, as for the gridworlds),
+  ``--no-render`` is implied.
+"""
+
+import argparse
+import contextlib
+import sys
+from collections.abc import Iterator, Sequence
+from typing import Optional
+
+import gymnasium as gym
+from gymnasium.envs.registration import load_env_creator
+
+from sb3_a2d.zoo.config import default_config_file
+from sb3_a2d.zoo.registry import register_zoo_algorithms
+
+TRAIN_PROG = "python -m sb3_a2d.train"
+ENJOY_PROG = "python -m sb3_a2d.enjoy"
+
+
+def _given(argv: Sequence[str], *flags: str) -> bool:
+    """Whether one of ``flags`` appears in ``argv``, as ``-f value`` or ``--flag=value``."""
+    return any(arg in flags or arg.split("=", 1)[0] in flags for arg in argv)
+
+
+def _peek(argv: Sequence[str], flags: Sequence[str], default: str) -> str:
+    """The value rl-zoo's parser will read for ``flags`` (the last occurrence wins), without consuming anything."""
+    parser = argparse.ArgumentParser(add_help=False, allow_abbrev=False)
+    parser.add_argument(*flags, dest="value", default=default)
+    known, _ = parser.parse_known_args(list(argv))
+    return known.value
+
+
+@contextlib.contextmanager
+def _command_line(prog: str, argv: Sequence[str]) -> Iterator[None]:
+    """rl-zoo's entry points parse ``sys.argv``: give them ``argv`` for the duration of the call."""
+    saved = sys.argv
+    sys.argv = [prog, *argv]
+    try:
+        yield
+    finally:
+        sys.argv = saved
+
+
+def train_arguments(argv: Sequence[str]) -> list[str]:
+    """rl-zoo ``train`` arguments: ``argv`` with this package's defaults put first (explicit flags, later, win)."""
+    argv = list(argv)
+    no_progress, no_tensorboard = "--no-progress" in argv, "--no-tensorboard" in argv
+    argv = [arg for arg in argv if arg not in ("--no-progress", "--no-tensorboard")]
+    defaults: list[str] = []
+    optimize = _given(argv, "-optimize", "--optimize-hyperparameters")
+    if not _given(argv, "-conf", "--conf-file"):
+        config_file = default_config_file(_peek(argv, ["--algo"], "ppo"), _peek(argv, ["--env"], "CartPole-v1"))
+        if config_file is not None:
+            defaults += ["--conf-file", config_file]
+    if not (no_progress or optimize or _given(argv, "-P", "--progress")):
+        defaults.append("--progress")
+    if not (no_tensorboard or optimize or _given(argv, "-tb", "--tensorboard-log")):
+        defaults += ["--tensorboard-log", f"{_peek(argv, ['-f', '--log-folder'], 'logs').rstrip('/')}/tensorboard"]
+    return defaults + argv
+
+
+def train(argv: Optional[Sequence[str]] = None) -> None:
+    """Run rl-zoo3's ``train`` with A2D registered (see the module docstring for the changed defaults).
+
+    :param argv: Command-line arguments (default: ``sys.argv[1:]``)
+    """
+    import rl_zoo3.train
+
+    from sb3_a2d.zoo.experiment import A2DExperimentManager
+
+    register_zoo_algorithms()
+    arguments = train_arguments(sys.argv[1:] if argv is None else argv)
+    # rl_zoo3.train.train() builds its ExperimentManager by this module-level name
+    saved_manager = rl_zoo3.train.ExperimentManager
+    rl_zoo3.train.ExperimentManager = A2DExperimentManager  # type: ignore[misc]
+    try:
+        with _command_line(TRAIN_PROG, arguments):
+            rl_zoo3.train.train()
+    finally:
+        rl_zoo3.train.ExperimentManager = saved_manager  # type: ignore[misc]
+
+
+def renders_for_people(env_id: str) -> bool:
+    """Whether ``env_id`` supports ``render_mode="human"`` (what rl-zoo's ``enjoy`` asks for unless ``--no-render``)."""
+    entry_point = gym.spec(env_id).entry_point
+    env_creator = load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    return "human" in getattr(env_creator, "metadata", {}).get("render_modes", [])
+
+
+def enjoy_arguments(argv: Sequence[str]) -> list[str]:
+    """rl-zoo ``enjoy`` arguments: ``argv`` with this package's defaults put first (explicit flags, later, win)."""
+    argv = list(argv)
+    defaults: list[str] = []
+    if not _given(argv, "-f", "--folder"):
+        defaults += ["--folder", "logs"]
+    env_id = _peek(argv, ["--env"], "CartPole-v1")
+    if "--no-render" not in argv and env_id in gym.registry and not renders_for_people(env_id):
+        print(f"{env_id} cannot render for people (no 'human' render mode): replaying with --no-render.")
+        defaults.append("--no-render")
+    return defaults + argv
+
+
+def enjoy(argv: Optional[Sequence[str]] = None) -> None:
+    """Run rl-zoo3's ``enjoy`` with A2D registered: it replays the trainee (``A2D.predict`` acts with it).
+
+    :param argv: Command-line arguments (default: ``sys.argv[1:]``)
+    """
+    import rl_zoo3.enjoy
+
+    register_zoo_algorithms()
+    arguments = enjoy_arguments(sys.argv[1:] if argv is None else argv)
+    with _command_line(ENJOY_PROG, arguments):
+        rl_zoo3.enjoy.enjoy()
