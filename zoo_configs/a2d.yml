@@ -2,7 +2,7 @@
 #
 # The env returns all three views (state, compact, image); the expert reads the privileged `state`, the trainee
 # the deployable noisy `image` through a small CNN. Other A2D arguments keep their defaults (beta 1.0 decaying
-# x0.8 per iteration, gae_lambda 0.9, ent_coef 0.01, 2048 steps per iteration, imitation buffer of 5000).
+# x0.8 per iteration, gae_lambda 0.9, ent_coef 0.01, imitation buffer of 5000); 2048 steps per iteration as 8 envs x 256 steps, which batches the rollout's network calls (about 2x faster on a CPU than 1 env x 2048).
 # Variants from the command line, e.g. the compact trainee: -params trainee_keys:"['compact']"
 #
 # Measured (development machine, 200k steps, 3 seeds, compact trainee, see the README): expert_update: trpo
@@ -13,6 +13,8 @@
 a2d_envs/TigerDoor-v0: &gridworld
   n_timesteps: !!float 2e5
   policy: MultiInputPolicy
+  n_envs: 8
+  n_steps: 256
   expert_keys: [state]
   trainee_keys: [image]
   expert_update: trpo

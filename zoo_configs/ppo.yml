@@ -3,7 +3,7 @@
 # RL (image): PPO on the trainee's deployable view alone. The env is asked for that key only (env_kwargs), since
 # SB3's MultiInputPolicy reads every key it is given. Other views from the command line (they replace env_kwargs
 # as a whole): --env-kwargs observation_keys:"['state']" is RL (MDP), observation_keys:"['compact']" RL (compact).
-# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 steps per iteration); they are not tuned for PPO.
+# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 steps per iteration as 8 envs x 256 steps); they are not tuned for PPO.
 #
 # SB3's PPO does not resolve class names given as strings: get_class_by_name (rl-zoo's own helper, available where
 # rl-zoo evaluates policy_kwargs strings) imports the features extractor class.
@@ -13,7 +13,8 @@ a2d_envs/TigerDoor-v0: &gridworld
   policy: MultiInputPolicy
   env_kwargs:
     observation_keys: [image]
-  n_steps: 2048
+  n_envs: 8
+  n_steps: 256
   batch_size: 64
   gamma: 0.995
   gae_lambda: 0.9

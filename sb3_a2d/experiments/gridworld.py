@@ -106,6 +106,10 @@ class RunSpec:
         return Path(self.out) / self.env / "rl_mdp" / f"seed_{self.seed}"
 
     @property
+    def has_expert(self) -> bool:
+        return (self.expert_folder / "expert.json").is_file()
+
+    @property
     def finished(self) -> bool:
         return (self.folder / "result.json").is_file()
 
@@ -375,10 +379,17 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
     with context.Manager() as manager, ProcessPoolExecutor(workers, mp_context=context) as pool:
         progress = manager.Queue()
         bar = tqdm(total=total, unit="step", desc=f"{len(todo)} runs", dynamic_ncols=True)
-        pending = {pool.submit(run, spec, progress): spec for spec in todo if not METHODS[spec.method].needs_expert}
-        waiting = [spec for spec in todo if METHODS[spec.method].needs_expert]
+        pending: dict[Any, RunSpec] = {}
+        waiting = list(todo)
         failures: list[str] = []
-        while pending:
+        while pending or waiting:
+            # A run that needs an expert starts as soon as the RL (MDP) run of its env and seed has saved it
+            for spec in [spec for spec in waiting if not METHODS[spec.method].needs_expert or spec.has_expert]:
+                waiting.remove(spec)
+                pending[pool.submit(run, spec, progress)] = spec
+            if not pending:
+                failures += [f"{spec.folder}: no RL (MDP) expert at {spec.expert_folder}" for spec in waiting]
+                break
             done, _ = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
             for future in done:
                 spec = pending.pop(future)
@@ -386,13 +397,6 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
                 if error is not None:
                     failures.append(f"{spec.folder}: {type(error).__name__}: {error}")
                 bar.set_postfix_str(f"done {spec.env}/{spec.method_folder}/seed {spec.seed}")
-            # Runs that need an expert start as soon as the expert of their env and seed exists
-            for spec in [spec for spec in waiting if (spec.expert_folder / "expert.json").is_file()]:
-                waiting.remove(spec)
-                pending[pool.submit(run, spec, progress)] = spec
-            if not pending and waiting:
-                failures += [f"{spec.folder}: no RL (MDP) expert at {spec.expert_folder}" for spec in waiting]
-                waiting = []
             try:
                 while True:
                     bar.update(progress.get_nowait()[1])
@@ -407,7 +411,9 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
 
 def run_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_a2d.experiments.gridworld", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m sb3_a2d.experiments.gridworld",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--env", nargs="+", default=["FrozenLake", "TigerDoor"], help=f"from {list(ENVS)}")
     parser.add_argument("--methods", default="main", help=f"comma-separated, from {list(METHODS)}, or main / all")

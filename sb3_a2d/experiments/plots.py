@@ -9,6 +9,7 @@ band over seeds; AIL and Pre-Enc curves start at the interactions their expert (
 import argparse
 import csv
 import json
+import warnings
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -74,7 +75,9 @@ def curves(runs: list[dict], column: str) -> tuple[np.ndarray, np.ndarray, np.nd
     length = min(len(run["rows"]) for run in runs)
     x = np.median([[row["interactions"] for row in run["rows"][:length]] for run in runs], axis=0)
     values = np.array([[row[column] for row in run["rows"][:length]] for run in runs])
-    with np.errstate(all="ignore"):
+    with warnings.catch_warnings():
+        # Columns without a finite value (F(psi) before the first projection, or of a method without a trainee)
+        warnings.simplefilter("ignore", RuntimeWarning)
         return x, *np.nanpercentile(values, [50, 25, 75], axis=0)  # type: ignore[return-value]
 
 
@@ -92,11 +95,13 @@ def plot_env(env: str, runs: dict[tuple[str, str], list[dict]], out: Path) -> Pa
             continue
         color = f"C{index % 10}"
         x, median, low, high = curves(method_runs, "trainee_return")
-        reward_ax.plot(x, median - shift, color=color, label=f"{label_of(folder)} ({len(method_runs)})")
+        reward_ax.plot(
+            x, median - shift, color=color, marker=".", markersize=3, label=f"{label_of(folder)} ({len(method_runs)})"
+        )
         reward_ax.fill_between(x, low - shift, high - shift, color=color, alpha=0.2)
         x, median, low, high = curves(method_runs, "divergence")
         if np.isfinite(median).any():
-            divergence_ax.plot(x, median, color=color, label=label_of(folder))
+            divergence_ax.plot(x, median, color=color, marker=".", markersize=3, label=label_of(folder))
             divergence_ax.fill_between(x, low, high, color=color, alpha=0.2)
     reward_ax.axhline(best["mdp"] - shift, color="k", linestyle="--", linewidth=1, label="MDP optimum")
     reward_ax.axhline(best["pomdp"] - shift, color="k", linestyle=":", linewidth=1, label="POMDP optimum")

@@ -261,17 +261,19 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         self.critic_features_extractor_kwargs = critic_features_extractor_kwargs
         super().__init__(observation_space, action_space, lr_schedule, share_features_extractor=False, **kwargs)
 
-    def _build(self, lr_schedule: Schedule) -> None:
-        # The parent built both extractors on the whole Dict; rebuild each on its own keys before the heads
-        self.pi_features_extractor = self.features_extractor = self.features_extractor_class(
+    def make_features_extractor(self) -> BaseFeaturesExtractor:
+        """The actor's features extractor, on the actor's keys (the parent builds its extractors with this)."""
+        return self.features_extractor_class(
             sub_space(self.observation_space, self.actor_keys), **self.features_extractor_kwargs
         )
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        # The parent made the value function's extractor with make_features_extractor too: rebuild it on its own keys
         critic_kwargs = self.critic_features_extractor_kwargs
         self.vf_features_extractor = self.critic_features_extractor_class(
             sub_space(self.observation_space, self.critic_keys),
             **(self.features_extractor_kwargs if critic_kwargs is None else critic_kwargs),
         )
-        self.features_dim = self.pi_features_extractor.features_dim
         super()._build(lr_schedule)
 
     def _build_mlp_extractor(self) -> None:

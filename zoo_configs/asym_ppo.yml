@@ -1,0 +1,30 @@
+# Asymmetric PPO (sb3_a2d.AsymmetricPPO, the paper's "RL (Asym)") on the gridworlds:
+# `python -m sb3_a2d.train --algo asym_ppo --env <id>`. The actor reads the noisy image (through the small CNN), the
+# value function the privileged state; the settings are PPO's entries in ppo.yml (not tuned for this method).
+
+a2d_envs/TigerDoor-v0: &gridworld
+  n_timesteps: !!float 2e5
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, image]
+  actor_keys: [image]
+  critic_keys: [state]
+  n_envs: 8
+  n_steps: 256
+  batch_size: 64
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', critic_features_extractor_class='stable_baselines3.common.torch_layers.CombinedExtractor', critic_features_extractor_kwargs={})"
+
+a2d_envs/FrozenLake-v0:
+  <<: *gridworld
+
+a2d_envs/TigerDoor1-v0:
+  <<: *gridworld
+
+a2d_envs/TigerDoor2-v0:
+  <<: *gridworld
+
+a2d_envs/TigerDoor3-v0:
+  <<: *gridworld
