@@ -43,10 +43,11 @@ class SmallCNN(BaseFeaturesExtractor):
             )
         super().__init__(observation_space, features_dim)
         n_channels, height, width = observation_space.shape
-        if min(height, width) < patch_size + 2:
+        if min(height, width) < 3 * patch_size:
+            # The second layer is a 3x3 convolution over the grid of patches
             raise ValueError(
-                f"SmallCNN(patch_size={patch_size}) needs images of at least {patch_size + 2} px a side, got "
-                f"{height}×{width}: pass a smaller patch_size."
+                f"SmallCNN(patch_size={patch_size}) needs images of at least 3 patches ({3 * patch_size} px) a side, "
+                f"got {height}×{width}: pass a smaller patch_size."
             )
         first, second = channels
         self.cnn = nn.Sequential(

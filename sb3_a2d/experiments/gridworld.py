@@ -147,32 +147,41 @@ class GridworldEvalCallback(BaseCallback):
         self.next_eval = 0
         self.reported = 0
         self.start = time.perf_counter()
+        self.expert_due = False
         self.expert_saved = False
 
     def _on_training_start(self) -> None:
         self.spec.folder.mkdir(parents=True, exist_ok=True)
         with open(self.spec.folder / "progress.csv", "w", newline="") as file:
             csv.writer(file).writerow(PROGRESS_COLUMNS)
-        self.evaluate()
 
     def _on_step(self) -> bool:
         return True
+
+    def _on_rollout_start(self) -> None:
+        # Here the policy has been updated on every interaction counted so far (at rollout end it has not)
+        self._save_expert_if_due()
+        if self.num_timesteps >= self.next_eval:
+            self.evaluate()
 
     def _on_rollout_end(self) -> None:
         if self.progress is not None:
             self.progress.put((str(self.spec.folder), self.num_timesteps - self.reported))
             self.reported = self.num_timesteps
         if self.spec.method == "rl_mdp" and not self.expert_saved and self.num_timesteps >= self.spec.expert_budget:
+            # The update on these interactions comes after this call: save the expert at the next rollout start
+            self.expert_due = True
+
+    def _on_training_end(self) -> None:
+        self._save_expert_if_due()
+        self.evaluate()
+
+    def _save_expert_if_due(self) -> None:
+        if self.expert_due and not self.expert_saved:
             self.model.save(self.spec.folder / "expert")
             with open(self.spec.folder / "expert.json", "w") as file:
                 json.dump({"interactions": self.num_timesteps}, file)
             self.expert_saved = True
-        if self.num_timesteps >= self.next_eval:
-            self.evaluate()
-
-    def _on_training_end(self) -> None:
-        if self.num_timesteps > self.next_eval - self.spec.eval_freq:
-            self.evaluate()
 
     def evaluate(self) -> dict[str, float]:
         """One evaluation row: the stochastic policy as the paper reports it, plus diagnostics."""

@@ -1,0 +1,96 @@
+"""The gridworld reproduction harness end to end, on tiny budgets."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+
+from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main
+from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
+
+TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
+TINY += ["--final-eval-episodes", "20", "--set", "n_epochs=2"]
+
+
+def read_progress(folder):
+    with open(folder / "progress.csv") as file:
+        return list(csv.DictReader(file))
+
+
+def test_harness_runs_resumes_and_plots(tmp_path, capsys):
+    out = tmp_path / "results"
+    main(["--env", "TigerDoor", "--methods", "a2d_compact,ail", "--workers", "2", "--out", str(out), *TINY])
+    # AIL needs the RL (MDP) expert of the same env and seed: the harness added that run
+    runs = {folder.parent.name: folder for folder in out.glob("TigerDoor/*/seed_0")}
+    assert set(runs) == {"rl_mdp", "ail@n_epochs=2", "a2d_compact@n_epochs=2"}
+    for name, folder in runs.items():
+        rows = read_progress(folder)
+        assert list(rows[0]) == list(PROGRESS_COLUMNS)
+        own = [int(row["own_interactions"]) for row in rows]
+        assert own[0] == 0 and own[-1] == 2048 and own == sorted(own)
+        assert all(np.isfinite(float(row["trainee_return"])) for row in rows)
+        assert all(-300 <= float(row["trainee_return"]) <= 6 for row in rows)  # Tiger Door: 100 steps of -2, tiger -100
+        result = json.loads((folder / "result.json").read_text())
+        assert result["own_interactions"] == 2048 and result["final_trainee_episodes"] == 20
+    assert (runs["rl_mdp"] / "expert.zip").is_file()
+    expert_interactions = json.loads((runs["rl_mdp"] / "expert.json").read_text())["interactions"]
+    assert expert_interactions == 2048  # the first rollout end at or past --expert-budget 1024 (8 envs x 256)
+    ail = read_progress(runs["ail@n_epochs=2"])
+    # AIL's curve starts where its expert's training ended; beta drops to 0 after the first iteration
+    assert int(ail[0]["interactions"]) == expert_interactions
+    assert float(ail[0]["beta"]) == 1.0 and float(ail[-1]["beta"]) == 0.0
+    a2d = read_progress(runs["a2d_compact@n_epochs=2"])
+    assert float(a2d[-1]["beta"]) == pytest.approx(0.8)  # one iteration of 2048 steps: beta x0.8
+    assert np.isfinite(float(a2d[-1]["divergence"])) and np.isfinite(float(a2d[-1]["expert_return"]))
+
+    # Resume: finished runs are skipped and left untouched
+    stamps = {name: (folder / "result.json").stat().st_mtime_ns for name, folder in runs.items()}
+    capsys.readouterr()
+    main(["--env", "TigerDoor", "--methods", "a2d_compact,ail", "--out", str(out), *TINY])
+    assert "Skipping 3 finished run(s)" in capsys.readouterr().out
+    assert stamps == {name: (folder / "result.json").stat().st_mtime_ns for name, folder in runs.items()}
+
+    docs = tmp_path / "docs"
+    main(["plot", "--results", str(out), "--out", str(docs)])
+    assert (docs / "gridworld_TigerDoor.png").stat().st_size > 10_000
+    table = (docs / "gridworld.md").read_text()
+    for label in ("RL (MDP)", "AIL, n_epochs=2", "A2D (Compact), n_epochs=2"):
+        assert f"| TigerDoor | {label} |" in table
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--env", "Lava"], "Unknown env \\['Lava'\\]"),
+        (["--methods", "a2d,rl_mdp"], "Unknown method \\['a2d'\\]"),
+        (["--set", "gae_lambda"], "--set expects key=value"),
+        (["--methods", "rl_mdp", "--budget", "1000"], "below --expert-budget"),
+        (["plot", "--results", "/nonexistent"], "No runs under /nonexistent"),
+    ],
+)
+def test_bad_command_line(argv, message):
+    with pytest.raises(SystemExit, match=message):
+        main(argv)
+
+
+def test_pretrained_encoder_regresses_state_and_stays_frozen(tmp_path):
+    # Images whose brightness encodes a one-hot "state": the encoder must learn that map
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, 3, 512)
+    images = np.zeros((512, 3, 24, 24), dtype=np.uint8)
+    for index, label in enumerate(labels):
+        images[index, label] = 255
+    states = np.eye(3, dtype=np.float32)[labels]
+    space = spaces.Dict({"image": spaces.Box(0, 255, (3, 24, 24), dtype=np.uint8)})
+    _, untrained = pretrain_state_encoder({"image": images}, states, space, epochs=0)
+    encoder, trained = pretrain_state_encoder({"image": images}, states, space, epochs=30, batch_size=64)
+    assert trained < 0.02 < untrained
+    th.save(encoder.state_dict(), tmp_path / "encoder.pt")
+    extractor = PretrainedStateEncoder(space, tmp_path / "encoder.pt", state_dim=3)
+    assert extractor.features_dim == 3 and not any(p.requires_grad for p in extractor.parameters())
+    with th.no_grad():
+        estimate = extractor({"image": th.as_tensor(images[:8]).float() / 255})
+    assert th.allclose(estimate, th.as_tensor(states[:8]), atol=0.3)
