@@ -107,11 +107,13 @@ class RunSpec:
 
     @property
     def has_expert(self) -> bool:
-        return (self.expert_folder / "expert.json").is_file()
+        return (self.expert_folder / "expert.json").is_file() and (self.expert_folder / "expert.zip").is_file()
 
     @property
     def finished(self) -> bool:
-        return (self.folder / "result.json").is_file()
+        # An RL (MDP) run is only done once its expert is on disk too (model files are not committed with results)
+        expert_missing = self.method == "rl_mdp" and not (self.folder / "expert.zip").is_file()
+        return (self.folder / "result.json").is_file() and not expert_missing
 
 
 PROGRESS_COLUMNS = (
