@@ -1,6 +1,6 @@
 import os
 
-from setuptools import setup
+from setuptools import find_packages, setup
 
 with open(os.path.join("sb3_a2d", "version.txt")) as file_handler:
     __version__ = file_handler.read().strip()
@@ -8,7 +8,8 @@ with open(os.path.join("sb3_a2d", "version.txt")) as file_handler:
 with open("README.md", encoding="utf-8") as file_handler:
     long_description = file_handler.read()
 
-extras_zoo = ["rl-zoo3>=2.9", "optuna>=3.0", "requests"]
+# rl_zoo3.enjoy imports requests without declaring it; python -m sb3_a2d.train logs to TensorBoard by default
+extras_zoo = ["rl-zoo3>=2.9", "optuna>=3.0", "requests", "tensorboard"]
 extras_driving = ["highway-env>=1.10"]
 extras_plots = ["matplotlib", "pandas"]
 extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard"]
@@ -20,9 +21,11 @@ setup(
     long_description=long_description,
     long_description_content_type="text/markdown",
     license="MIT",
-    packages=["sb3_a2d", "a2d_envs"],
+    packages=[*find_packages(include=["sb3_a2d", "sb3_a2d.*"]), "a2d_envs"],
     package_dir={"sb3_a2d": "sb3_a2d", "a2d_envs": "envs"},
-    package_data={"sb3_a2d": ["version.txt", "py.typed"]},
+    # sb3_a2d/zoo_configs is a symlink to the repository's zoo_configs/ (as rl-zoo3 ships hyperparams/): the wheel
+    # gets the YAML files themselves
+    package_data={"sb3_a2d": ["version.txt", "py.typed", "zoo_configs/*.yml"]},
     python_requires=">=3.9",
     install_requires=[
         "stable-baselines3>=2.9",
