@@ -4,6 +4,9 @@ package's algorithms and envs registered, and a few defaults changed (every rl-z
 ``train``, compared with ``python -m rl_zoo3.train``:
 
 - ``-conf`` defaults to this package's ``zoo_configs/<algo>.yml`` (see :func:`sb3_a2d.zoo.default_config_file`);
+- PyTorch runs on one thread (``--num-threads 1``): for these small networks more threads cost more than they
+  give, and much more on a shared CPU (measured on 2 busy cores: 207 env-steps/s with one thread, 36 with torch's
+  default); ``--num-threads N`` overrides it;
 - a progress bar is on (``--no-progress`` turns it off) and TensorBoard logs go to ``<log folder>/tensorboard``
   (``-tb`` moves them, ``--no-tensorboard`` turns them off); neither applies to ``--optimize``;
 - the experiment manager is :class:`sb3_a2d.zoo.A2DExperimentManager` (stochastic evaluation on the gridworlds,
@@ -67,6 +70,8 @@ def train_arguments(argv: Sequence[str]) -> list[str]:
         config_file = default_config_file(_peek(argv, ["--algo"], "ppo"), _peek(argv, ["--env"], "CartPole-v1"))
         if config_file is not None:
             defaults += ["--conf-file", config_file]
+    if not _given(argv, "--num-threads"):
+        defaults += ["--num-threads", "1"]
     if not (no_progress or optimize or _given(argv, "-P", "--progress")):
         defaults.append("--progress")
     if not (no_tensorboard or optimize or _given(argv, "-tb", "--tensorboard-log")):

@@ -19,6 +19,7 @@ from sb3_a2d.zoo.sampler import convert_a2d_params, sample_a2d_params
 #: package is one line here (its YAML file goes to ``zoo_configs/<name>.yml``).
 ZOO_ALGORITHMS: dict[str, str] = {
     "a2d": "sb3_a2d.A2D",
+    "asym_ppo": "sb3_a2d.AsymmetricPPO",
 }
 
 Sampler = Callable[[optuna.Trial, int, int, dict], dict[str, Any]]
@@ -29,6 +30,8 @@ Converter = Callable[[dict[str, Any]], dict[str, Any]]
 #: sampler: ``"name": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params)``.
 ZOO_SAMPLERS: dict[str, tuple[Sampler, Converter]] = {
     "a2d": (sample_a2d_params, convert_a2d_params),
+    # PPO's search space: AsymmetricPPO takes PPO's arguments, its actor/critic keys stay the YAML entry's
+    "asym_ppo": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params),
 }
 
 

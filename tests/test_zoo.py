@@ -1,0 +1,360 @@
+"""Tests of the rl-zoo3 glue: ``python -m sb3_a2d.train``/``enjoy``, the loader API, the YAML entries, the A2D
+sampler and the shared Optuna storage.
+
+rl-zoo's entry points parse ``sys.argv`` and create run folders, so training, resuming, replaying and tuning run in
+subprocesses inside a temporary folder, on tiny budgets (episodes truncated at 10 steps, 64 steps per iteration).
+"""
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import a2d_envs  # noqa: F401
+import numpy as np
+import optuna
+import pytest
+import rl_zoo3
+import yaml
+from optuna.trial import TrialState
+from rl_zoo3.utils import SimpleLinearSchedule
+from stable_baselines3.common.utils import ConstantSchedule
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_a2d import A2D
+from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
+from sb3_a2d.zoo import (
+    ZOO_ALGORITHMS,
+    config_folder,
+    convert_a2d_params,
+    default_config_file,
+    load_hyperparameters,
+    load_zoo_config,
+    register_zoo_algorithms,
+    sample_a2d_params,
+)
+from sb3_a2d.zoo.cli import enjoy_arguments, train, train_arguments
+
+REPO = Path(__file__).resolve().parent.parent
+TIGER_DOOR = "a2d_envs/TigerDoor-v0"
+#: A run of a few seconds: 2 iterations of 64 steps, episodes cut at 10 steps, one torch thread
+TINY_RUN = [
+    "--env", TIGER_DOOR, "-n", "128", "--seed", "0", "--num-threads", "1", "--env-kwargs", "max_steps:10",
+    "-params", "n_steps:64", "batch_size:32", "n_epochs:1", "imitation_buffer_size:128",
+]  # fmt: skip
+STUDY = "a2d-tiger-door"
+
+
+def run_module(module: str, *args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+    """``python -m module args`` in ``cwd``; fails the test with the process's output if it fails."""
+    result = subprocess.run(
+        [sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=_env()
+    )
+    assert result.returncode == 0, f"{module} {' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    return result
+
+
+def _env() -> dict:
+    # One thread per process: the suite shares a few cores
+    return {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def optimize_args(storage: Path, n_trials: int, n_timesteps: int = 128) -> list[str]:
+    return [
+        "--algo", "a2d", "--env", TIGER_DOOR, "-optimize", "--n-trials", str(n_trials), "-n", str(n_timesteps),
+        "--n-evaluations", "1", "--eval-episodes", "2", "--sampler", "random", "--pruner", "none", "--no-optim-plots",
+        "--num-threads", "1", "--storage", str(storage), "--study-name", STUDY, "--env-kwargs", "max_steps:10",
+        "-params", "batch_size:32", "n_epochs:1",
+    ]  # fmt: skip
+
+
+def load_study(storage: Path) -> optuna.Study:
+    backend = optuna.storages.journal.JournalFileBackend(str(storage))
+    return optuna.load_study(study_name=STUDY, storage=optuna.storages.JournalStorage(backend))
+
+
+def yaml_entries() -> list[tuple[str, str]]:
+    entries = []
+    for path in sorted(config_folder().glob("*.yml")):
+        with open(path) as file:
+            entries += [(path.stem, env_id) for env_id in yaml.safe_load(file)]
+    return entries
+
+
+# ----- the loader API -----
+
+
+def test_loader_applies_rl_zoo_conversions():
+    config = load_zoo_config("a2d", TIGER_DOOR)
+    assert config.config_file == default_config_file("a2d", TIGER_DOOR)
+    assert config.n_timesteps == 200_000 and config.n_envs == 1
+    assert config.hyperparams["expert_update"] == "trpo"
+    assert config.hyperparams["trainee_keys"] == ["image"]
+    # The policy_kwargs string is evaluated as rl-zoo does; A2DPolicy resolves the dotted class path itself
+    trainee_kwargs = config.hyperparams["policy_kwargs"]["trainee_kwargs"]
+    assert trainee_kwargs["features_extractor_class"] == "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
+    for key in ("n_timesteps", "n_envs", "env_kwargs", "normalize"):
+        assert key not in config.hyperparams
+    assert config.saved_hyperparams["n_timesteps"] == 200_000
+    assert not config.deterministic_eval  # the gridworlds are evaluated stochastically
+
+    # Overrides as -params gives them, converted the same way: schedules, constants
+    kwargs = load_hyperparameters("a2d", TIGER_DOOR, hyperparams={"learning_rate": "lin_1e-3", "clip_range": 0.1})
+    assert isinstance(kwargs["learning_rate"], SimpleLinearSchedule)
+    assert kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
+    assert isinstance(kwargs["clip_range"], ConstantSchedule) and kwargs["clip_range"](0.3) == pytest.approx(0.1)
+
+
+def test_loader_env_kwargs_reach_training_and_evaluation_envs():
+    config = load_zoo_config("ppo", TIGER_DOOR)
+    assert config.env_kwargs == {"observation_keys": ["image"]}
+    for eval_env in (False, True):
+        env = config.make_vec_env(n_envs=2, eval_env=eval_env)
+        assert list(env.observation_space.spaces) == ["image"] and env.num_envs == 2
+        assert env.observation_space["image"].shape == (3, 42, 42)  # channel-first, as rl-zoo transposes it
+    # --env-kwargs replaces the entry's env_kwargs as a whole (rl-zoo's rule)
+    config = load_zoo_config("ppo", TIGER_DOOR, env_kwargs={"observation_keys": ["state"], "max_steps": 5})
+    assert config.env_kwargs == {"observation_keys": ["state"], "max_steps": 5}
+    env = config.make_vec_env(eval_env=True)
+    assert list(env.observation_space.spaces) == ["state"]
+
+
+def test_default_config_file():
+    assert default_config_file("a2d", TIGER_DOOR) == str(config_folder() / "a2d.yml")
+    assert default_config_file("ppo", TIGER_DOOR) == str(config_folder() / "ppo.yml")
+    assert default_config_file("ppo", "CartPole-v1") is None  # rl-zoo's own hyperparams/ppo.yml
+    # The package's folder is the repository's zoo_configs/ (through the symlink in a checkout)
+    assert sorted(path.name for path in config_folder().glob("*.yml")) == sorted(
+        path.name for path in (REPO / "zoo_configs").glob("*.yml")
+    )
+    assert (config_folder() / "a2d.yml").read_text() == (REPO / "zoo_configs" / "a2d.yml").read_text()
+
+
+@pytest.mark.parametrize("algo,env_id", yaml_entries())
+def test_every_yaml_entry_builds(algo, env_id):
+    register_zoo_algorithms()
+    config = load_zoo_config(algo, env_id)
+    env = config.make_vec_env(n_envs=1)
+    model = rl_zoo3.ALGOS[algo](env=env, seed=0, device="cpu", **config.hyperparams)
+    obs = env.reset()
+    assert obs["image"].dtype == np.uint8  # never normalised
+    action, _ = model.predict(obs)
+    assert env.action_space.contains(int(action[0]))
+    # Every policy that reads the image does so through the small CNN
+    if algo == "a2d":
+        assert list(model.trainee.observation_space.spaces) == ["image"]
+        assert list(model.expert.observation_space.spaces) == ["state"]
+        assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
+        assert model.use_q == (env_id == "a2d_envs/TigerDoor1-v0")
+    elif algo == "asym_ppo":
+        assert model.actor_keys == ("image",) and model.critic_keys == ("state",)
+        assert isinstance(model.policy.pi_features_extractor, SmallCNNCombinedExtractor)
+    else:
+        assert list(model.observation_space.spaces) == ["image"]
+        assert isinstance(model.policy.features_extractor, SmallCNNCombinedExtractor)
+
+
+def test_every_env_has_an_entry_for_every_algorithm():
+    for algo in ("a2d", "ppo", "asym_ppo"):
+        assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS)
+
+
+def test_normalization_never_touches_images():
+    config = load_zoo_config("a2d", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs=True, norm_reward=False)"})
+    env = config.make_vec_env()
+    normalizer = env.venv  # VecTransposeImage(VecNormalize(...)), as rl-zoo stacks them
+    assert isinstance(normalizer, VecNormalize)
+    assert sorted(normalizer.norm_obs_keys) == ["compact", "state"]
+    assert env.reset()["image"].dtype == np.uint8
+    config = load_zoo_config("a2d", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs_keys=['state', 'image'])"})
+    with pytest.raises(ValueError, match=r"image key\(s\) \['image'\]"):
+        config.make_vec_env()
+
+
+# ----- the sampler -----
+
+
+def test_sampler_and_converter_agree_and_build():
+    params = {
+        "beta_decay": 0.7,
+        "one_minus_gae_lambda": 0.05,
+        "ent_coef": 0.003,
+        "learning_rate": 1e-3,
+        "imitation_learning_rate": 5e-4,
+        "imitation_epochs": 3,
+        "imitation_buffer_size_pow": 11,
+        "n_steps_pow": 8,
+    }
+    trial = optuna.trial.FixedTrial(params)
+    sampled = sample_a2d_params(trial, n_actions=0, n_envs=1, additional_args={})
+    assert sampled == convert_a2d_params(params)  # --trial-id reloads a trial through the converter
+    assert sampled["gae_lambda"] == pytest.approx(0.95)
+    assert sampled["n_steps"] == 256 and sampled["imitation_buffer_size"] == 2048
+    model = A2D(env=TIGER_DOOR, **{**load_hyperparameters("a2d", TIGER_DOOR), **sampled})
+    assert (model.n_steps, model.imitation_buffer.buffer_size, model.beta_decay) == (256, 2048, 0.7)
+    assert model.gae_lambda == pytest.approx(0.95)
+
+
+def test_registration():
+    register_zoo_algorithms()
+    for name in ZOO_ALGORITHMS:
+        assert name in rl_zoo3.ALGOS
+        assert name in rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER
+    assert rl_zoo3.ALGOS["a2d"] is A2D
+
+
+# ----- command lines -----
+
+
+def test_train_and_enjoy_defaults():
+    arguments = train_arguments(["--algo", "a2d", "--env", TIGER_DOOR, "-f", "runs/"])
+    assert arguments[:2] == ["--conf-file", default_config_file("a2d", TIGER_DOOR)]
+    assert "--progress" in arguments
+    assert arguments[arguments.index("--tensorboard-log") + 1] == "runs/tensorboard"
+    # Explicit flags win and the package's own flags do not reach rl-zoo
+    arguments = train_arguments(["--algo", "a2d", "-conf", "my.yml", "--no-progress", "--no-tensorboard"])
+    assert "--conf-file" not in arguments and "--progress" not in arguments and "--tensorboard-log" not in arguments
+    assert "--no-progress" not in arguments and "--no-tensorboard" not in arguments
+    arguments = train_arguments(["--algo", "a2d", "--env", TIGER_DOOR, "-optimize"])
+    assert "--progress" not in arguments and "--tensorboard-log" not in arguments
+    # rl-zoo's default algorithm and env use rl-zoo's own hyperparameters
+    assert "--conf-file" not in train_arguments([])
+    arguments = enjoy_arguments(["--algo", "a2d", "--env", TIGER_DOOR])
+    assert arguments[:2] == ["--folder", "logs"] and "--no-render" in arguments  # the gridworlds have no human mode
+    assert "--folder" not in enjoy_arguments(["--algo", "a2d", "-f", "elsewhere", "--no-render"])
+
+
+def test_unknown_algorithm_or_env_gives_rl_zoo_error(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as error:
+        train(["--algo", "a2dd", "--env", TIGER_DOOR])
+    assert error.value.code == 2
+    assert "invalid choice: 'a2dd'" in capsys.readouterr().err
+    with pytest.raises(
+        ValueError, match="a2d_envs/TigerDor-v0 not found in gym registry, you maybe meant a2d_envs/TigerDoor-v0"
+    ):
+        train(["--algo", "a2d", "--env", "a2d_envs/TigerDor-v0"])
+    assert not (tmp_path / "logs").exists()
+    # rl-zoo's parser is left as it was
+    import rl_zoo3.train
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    assert rl_zoo3.train.ExperimentManager is ExperimentManager
+
+
+def test_train_load_export_resume_enjoy(tmp_path):
+    result = run_module("sb3_a2d.train", "--algo", "a2d", *TINY_RUN, "--eval-freq", "64", "--eval-episodes", "2", cwd=tmp_path)
+    run_folder = tmp_path / "logs" / "a2d" / "a2d_envs-TigerDoor-v0_1"
+    model_path = run_folder / "a2d_envs-TigerDoor-v0.zip"
+    assert model_path.is_file() and (run_folder / "best_model.zip").is_file()
+    # The evaluation logs the expert's return too (SB3's stdout table, under eval/), and the run ends with a summary
+    logged = [float(match) for match in re.findall(r"\|\s+expert_return\s+\|\s+(\S+)\s+\|", result.stdout)]
+    assert len(logged) == 2 and all(-20.0 <= value <= 18.0 for value in logged)
+    summary = result.stdout[result.stdout.index("Final evaluation of a2d") :]
+    assert "100 episodes, stochastic actions" in summary
+    for name in ("trainee return:", "expert return:"):
+        value = float(summary.split(name)[1].split()[0])
+        assert -20.0 <= value <= 18.0  # 10-step episodes: between ten step costs and a goal
+    assert str(Path("logs") / "tensorboard" / "a2d_envs-TigerDoor-v0") in summary
+    assert list((tmp_path / "logs" / "tensorboard" / "a2d_envs-TigerDoor-v0").glob("A2D_1/events.out.tfevents.*"))
+    evaluations = np.load(run_folder / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == [64, 128]
+
+    model = A2D.load(model_path, device="cpu")
+    assert model.num_timesteps == 128 and model._n_iterations == 2
+    assert model.beta == pytest.approx(0.8**2)
+    assert model.expert_update == "trpo" and model.trainee_keys == ("image",)
+    model.save_trainee(tmp_path / "trainee")
+    trainee = type(model.trainee).load(tmp_path / "trainee", device="cpu")
+    obs = model.trainee.observation_space.sample()
+    full_obs = {**{key: space.sample() for key, space in model.observation_space.spaces.items()}, **obs}
+    assert np.array_equal(trainee.predict(obs, deterministic=True)[0], model.predict(full_obs, deterministic=True)[0])
+
+    # -i resumes: the iterations and beta's decay go on from the saved model
+    run_module("sb3_a2d.train", "--algo", "a2d", *TINY_RUN, "--eval-freq", "-1", "-i", str(model_path), cwd=tmp_path)
+    resumed = A2D.load(tmp_path / "logs" / "a2d" / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu")
+    assert resumed._n_iterations == 4 and resumed.beta == pytest.approx(0.8**4)
+
+    # enjoy replays the trainee: it runs on observations that hold the image alone
+    result = run_module(
+        "sb3_a2d.enjoy", "--algo", "a2d", "--env", TIGER_DOOR, "--exp-id", "1", "-n", "40", "--no-render",
+        "--env-kwargs", "observation_keys:['image']", "max_steps:10", cwd=tmp_path,
+    )  # fmt: skip
+    rewards = [float(line.split(":")[1]) for line in result.stdout.splitlines() if line.startswith("Episode Reward")]
+    assert len(rewards) >= 4 and all(-20.0 <= reward <= 18.0 for reward in rewards)
+    assert "Mean reward" in result.stdout
+
+
+def test_optimize_two_trials(tmp_path):
+    storage = tmp_path / "study.log"
+    run_module("sb3_a2d.train", *optimize_args(storage, n_trials=2), cwd=tmp_path)
+    trials = load_study(storage).get_trials(states=(TrialState.COMPLETE,))
+    assert len(trials) == 2
+    for trial in trials:
+        assert set(trial.params) == {
+            "beta_decay", "one_minus_gae_lambda", "ent_coef", "learning_rate", "imitation_learning_rate",
+            "imitation_epochs", "imitation_buffer_size_pow", "n_steps_pow",
+        }  # fmt: skip
+        assert -20.0 <= trial.value <= 18.0
+        assert trial.user_attrs["n_steps"] == 2 ** trial.params["n_steps_pow"]
+    assert list((tmp_path / "logs" / "a2d").glob("report_a2d_envs-TigerDoor-v0_2-trials-128-random-none_*.csv"))
+
+
+def test_two_workers_share_a_journal_storage_and_survive_a_killed_worker(tmp_path):
+    storage = tmp_path / "shared" / "study.log"
+    command = [sys.executable, "-m", "sb3_a2d.train"]
+    workers = [
+        subprocess.Popen([*command, *optimize_args(storage, n_trials=2)], cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+        for _ in range(2)
+    ]  # fmt: skip
+    for worker in workers:
+        output, _ = worker.communicate(timeout=180)
+        assert worker.returncode == 0, output[-3000:]
+    completed = load_study(storage).get_trials(states=(TrialState.COMPLETE,))
+    assert len(completed) == 4  # 2 from each worker, in one study
+    values = {trial.number: trial.value for trial in completed}
+
+    # A third worker is killed in the middle of a long trial
+    victim = subprocess.Popen(
+        [*command, *optimize_args(storage, n_trials=10, n_timesteps=100_000)], cwd=tmp_path, env=_env(),
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.time() + 120
+    while not load_study(storage).get_trials(states=(TrialState.RUNNING,)):
+        assert victim.poll() is None and time.time() < deadline, "the third worker never started a trial"
+        time.sleep(0.5)
+    time.sleep(1.0)
+    victim.send_signal(signal.SIGKILL)
+    victim.wait(timeout=30)
+
+    study = load_study(storage)
+    assert {trial.number: trial.value for trial in study.get_trials(states=(TrialState.COMPLETE,))} == values
+    assert len(study.get_trials(states=(TrialState.RUNNING,))) == 1  # the orphan stays RUNNING in a journal file
+    # The study goes on: a new worker adds its trial next to the completed ones
+    run_module("sb3_a2d.train", *optimize_args(storage, n_trials=1), cwd=tmp_path)
+    assert len(load_study(storage).get_trials(states=(TrialState.COMPLETE,))) == 5
+
+
+def test_wheel_ships_the_zoo_configs(tmp_path):
+    source = tmp_path / "source"
+    for name in ("sb3_a2d", "envs", "zoo_configs"):
+        shutil.copytree(REPO / name, source / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("setup.py", "README.md", "LICENSE"):
+        shutil.copy(REPO / name, source / name)
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(source)],
+        check=True,
+        capture_output=True,
+    )
+    (wheel,) = tmp_path.glob("sb3_a2d-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for path in (REPO / "zoo_configs").glob("*.yml"):
+        assert f"sb3_a2d/zoo_configs/{path.name}" in names
+    for module in ("sb3_a2d/zoo/config.py", "sb3_a2d/a2d/a2d.py", "sb3_a2d/common/callbacks.py", "sb3_a2d/train.py"):
+        assert module in names

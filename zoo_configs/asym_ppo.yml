@@ -1,0 +1,32 @@
+# Asymmetric PPO (sb3_a2d.AsymmetricPPO, the paper's RL (Asym)) on the gridworlds:
+# `python -m sb3_a2d.train --algo asym_ppo --env <id>`.
+#
+# The actor reads the deployable `image`, the value function the privileged `state`; the env is asked for those
+# two keys. Each part has its own features extractor (the small CNN for the image, flattening for the state).
+# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 steps per iteration); they are not tuned.
+
+a2d_envs/TigerDoor-v0: &gridworld
+  n_timesteps: !!float 2e5
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, image]
+  actor_keys: [image]
+  critic_keys: [state]
+  n_steps: 2048
+  batch_size: 64
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor')"
+
+a2d_envs/FrozenLake-v0:
+  <<: *gridworld
+
+a2d_envs/TigerDoor1-v0:
+  <<: *gridworld
+
+a2d_envs/TigerDoor2-v0:
+  <<: *gridworld
+
+a2d_envs/TigerDoor3-v0:
+  <<: *gridworld
