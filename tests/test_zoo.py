@@ -108,6 +108,10 @@ def test_loader_applies_rl_zoo_conversions():
     assert isinstance(kwargs["learning_rate"], SimpleLinearSchedule)
     assert kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
     assert isinstance(kwargs["clip_range"], ConstantSchedule) and kwargs["clip_range"](0.3) == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="Did you mean a2d_envs/TigerDoor-v0"):
+        load_hyperparameters("a2d", "a2d_envs/TigerDor-v0")
+    with pytest.raises(ValueError, match="Hyperparameters not found for a2d-CartPole-v1"):
+        load_hyperparameters("a2d", "CartPole-v1")
 
 
 def test_loader_env_kwargs_reach_training_and_evaluation_envs():

@@ -33,6 +33,11 @@ from sb3_a2d.zoo.registry import register_zoo_algorithms
 
 TRAIN_PROG = "python -m sb3_a2d.train"
 ENJOY_PROG = "python -m sb3_a2d.enjoy"
+TRAIN_HELP = (
+    "rl-zoo3's train with A2D (--algo a2d) and AsymmetricPPO (--algo asym_ppo) registered and the a2d_envs ids.\n"
+    "Defaults that differ from rl-zoo3: -conf the package's zoo_configs/<algo>.yml, --num-threads 1, a progress bar\n"
+    "(--no-progress turns it off), TensorBoard logs in <log folder>/tensorboard (--no-tensorboard turns them off).\n"
+)
 
 
 def _given(argv: Sequence[str], *flags: str) -> bool:
@@ -90,6 +95,8 @@ def train(argv: Optional[Sequence[str]] = None) -> None:
 
     register_zoo_algorithms()
     arguments = train_arguments(sys.argv[1:] if argv is None else argv)
+    if "-h" in arguments or "--help" in arguments:
+        print(TRAIN_HELP)
     # rl_zoo3.train.train() builds its ExperimentManager by this module-level name
     saved_manager = rl_zoo3.train.ExperimentManager
     rl_zoo3.train.ExperimentManager = A2DExperimentManager  # type: ignore[misc]

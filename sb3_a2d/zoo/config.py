@@ -6,11 +6,13 @@ One source of truth: ``python -m sb3_a2d.train`` and any script that calls :func
 
 import argparse
 import contextlib
+import difflib
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+import gymnasium as gym
 import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
@@ -144,6 +146,10 @@ def load_zoo_config(
     register_zoo_algorithms()
     from sb3_a2d.zoo.experiment import A2DExperimentManager
 
+    if env_id not in gym.registry:
+        close = difflib.get_close_matches(env_id, list(gym.registry), n=1)
+        hint = f" Did you mean {close[0]}?" if close else ""
+        raise ValueError(f"{env_id} is not a registered Gymnasium id.{hint}")
     if config_file is None:
         config_file = default_config_file(algo, env_id)
     manager = A2DExperimentManager(
