@@ -20,6 +20,7 @@ import numpy as np
 import optuna
 import pytest
 import rl_zoo3
+import torch as th
 import yaml
 from optuna.trial import TrialState
 from rl_zoo3.utils import SimpleLinearSchedule
@@ -42,10 +43,10 @@ from sb3_a2d.zoo.cli import enjoy_arguments, train, train_arguments
 
 REPO = Path(__file__).resolve().parent.parent
 TIGER_DOOR = "a2d_envs/TigerDoor-v0"
-#: A run of a few seconds: 2 iterations of 64 steps, episodes cut at 10 steps, one torch thread
+#: A run of a few seconds: 2 iterations of 64 steps in one env, episodes cut at 10 steps, one torch thread
 TINY_RUN = [
     "--env", TIGER_DOOR, "-n", "128", "--seed", "0", "--num-threads", "1", "--env-kwargs", "max_steps:10",
-    "-params", "n_steps:64", "batch_size:32", "n_epochs:1", "imitation_buffer_size:128",
+    "-params", "n_envs:1", "n_steps:64", "batch_size:32", "n_epochs:1", "imitation_buffer_size:128",
 ]  # fmt: skip
 STUDY = "a2d-tiger-door"
 
@@ -69,7 +70,7 @@ def optimize_args(storage: Path, n_trials: int, n_timesteps: int = 128) -> list[
         "--algo", "a2d", "--env", TIGER_DOOR, "-optimize", "--n-trials", str(n_trials), "-n", str(n_timesteps),
         "--n-evaluations", "1", "--eval-episodes", "2", "--sampler", "random", "--pruner", "none", "--no-optim-plots",
         "--num-threads", "1", "--storage", str(storage), "--study-name", STUDY, "--env-kwargs", "max_steps:10",
-        "-params", "batch_size:32", "n_epochs:1",
+        "-params", "n_envs:1", "batch_size:32", "n_epochs:1",
     ]  # fmt: skip
 
 
@@ -92,7 +93,7 @@ def yaml_entries() -> list[tuple[str, str]]:
 def test_loader_applies_rl_zoo_conversions():
     config = load_zoo_config("a2d", TIGER_DOOR)
     assert config.config_file == default_config_file("a2d", TIGER_DOOR)
-    assert config.n_timesteps == 200_000 and config.n_envs == 1
+    assert config.n_timesteps == 100_000 and config.n_envs == 8 and config.hyperparams["n_steps"] == 256
     assert config.hyperparams["expert_update"] == "trpo"
     assert config.hyperparams["trainee_keys"] == ["image"]
     # The policy_kwargs string is evaluated as rl-zoo does; A2DPolicy resolves the dotted class path itself
@@ -100,7 +101,7 @@ def test_loader_applies_rl_zoo_conversions():
     assert trainee_kwargs["features_extractor_class"] == "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
     for key in ("n_timesteps", "n_envs", "env_kwargs", "normalize"):
         assert key not in config.hyperparams
-    assert config.saved_hyperparams["n_timesteps"] == 200_000
+    assert config.saved_hyperparams["n_timesteps"] == 100_000
     assert not config.deterministic_eval  # the gridworlds are evaluated stochastically
 
     # Overrides as -params gives them, converted the same way: schedules, constants
@@ -294,9 +295,15 @@ def test_train_load_export_resume_enjoy(tmp_path):
     assert "Mean reward" in result.stdout
 
 
-def test_optimize_two_trials(tmp_path):
+def test_optimize_two_trials(tmp_path, monkeypatch):
+    # In this process (rl-zoo's optimisation returns normally): it saves a subprocess start-up
+    monkeypatch.chdir(tmp_path)
     storage = tmp_path / "study.log"
-    run_module("sb3_a2d.train", *optimize_args(storage, n_trials=2), cwd=tmp_path)
+    n_threads = th.get_num_threads()
+    try:
+        train(optimize_args(storage, n_trials=2))
+    finally:
+        th.set_num_threads(n_threads)
     trials = load_study(storage).get_trials(states=(TrialState.COMPLETE,))
     assert len(trials) == 2
     for trial in trials:

@@ -2,15 +2,21 @@
 #
 # The env returns all three views (state, compact, image); the expert reads the privileged `state`, the trainee
 # the deployable noisy `image` through a small CNN. Other A2D arguments keep their defaults (beta 1.0 decaying
-# x0.8 per iteration, gae_lambda 0.9, ent_coef 0.01, 2048 steps per iteration, imitation buffer of 5000).
+# x0.8 per iteration, gae_lambda 0.9, ent_coef 0.01, 2048 steps per iteration, imitation buffer of 5000); `beta`
+# stays out of the entries because `-i` (resume) passes the entry's values over the saved model's.
 # Variants from the command line, e.g. the compact trainee: -params trainee_keys:"['compact']"
 #
-# Measured (development machine, 200k steps, 3 seeds, compact trainee, see the README): expert_update: trpo
-# solves Tiger Door on 3 of 3 seeds (trainee 1.86-1.99, optimum 2); Frozen Lake is not reliably solved yet
-# (-8.8 / -0.1 / 3.6, optimum 4). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's Q
-# function, which the paper finds necessary there.
+# Measured (development machine, 2 busy cores; README "Training with rl-zoo3" and "Measured so far"):
+# - Tiger Door, image trainee, through this file: the stochastic trainee reached the POMDP optimum (2.0) at the
+#   75k-interaction evaluation in 3 of 3 runs (n_envs 1 x 2048 steps, 1 run; n_envs 8 x 256 steps, 2 runs) and
+#   ended at 2.00 / 1.98 / 1.96 over 100 episodes. 8 envs x 256 steps gather the same 2048 interactions per
+#   iteration as 1 x 2048; the rollout is 4x faster, the whole run 1.3x (8-8.5 min for 100k here; 22 min for
+#   200k with one env).
+# - Frozen Lake, compact trainee, 200k: expert_update trpo is not reliably solved yet (-8.8 / -0.1 / 3.6 on 3
+#   seeds, optimum 4). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's Q function, which the
+#   paper finds necessary there.
 
-a2d_envs/TigerDoor-v0: &gridworld
+a2d_envs/FrozenLake-v0: &gridworld
   n_timesteps: !!float 2e5
   policy: MultiInputPolicy
   expert_keys: [state]
@@ -18,8 +24,11 @@ a2d_envs/TigerDoor-v0: &gridworld
   expert_update: trpo
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
 
-a2d_envs/FrozenLake-v0:
+a2d_envs/TigerDoor-v0:
   <<: *gridworld
+  n_timesteps: !!float 1e5
+  n_envs: 8
+  n_steps: 256
 
 a2d_envs/TigerDoor1-v0:
   <<: *gridworld
