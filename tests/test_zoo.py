@@ -39,7 +39,7 @@ from sb3_a2d.zoo import (
     register_zoo_algorithms,
     sample_a2d_params,
 )
-from sb3_a2d.zoo.cli import enjoy_arguments, train, train_arguments
+from sb3_a2d.zoo.cli import enjoy, enjoy_arguments, train, train_arguments
 
 REPO = Path(__file__).resolve().parent.parent
 TIGER_DOOR = "a2d_envs/TigerDoor-v0"
@@ -252,7 +252,7 @@ def test_unknown_algorithm_or_env_gives_rl_zoo_error(capsys, tmp_path, monkeypat
     assert rl_zoo3.train.ExperimentManager is ExperimentManager
 
 
-def test_train_load_export_resume_enjoy(tmp_path):
+def test_train_load_export_resume_enjoy(tmp_path, monkeypatch, capsys):
     result = run_module("sb3_a2d.train", "--algo", "a2d", *TINY_RUN, "--eval-freq", "64", "--eval-episodes", "2", cwd=tmp_path)
     run_folder = tmp_path / "logs" / "a2d" / "a2d_envs-TigerDoor-v0_1"
     model_path = run_folder / "a2d_envs-TigerDoor-v0.zip"
@@ -280,19 +280,25 @@ def test_train_load_export_resume_enjoy(tmp_path):
     full_obs = {**{key: space.sample() for key, space in model.observation_space.spaces.items()}, **obs}
     assert np.array_equal(trainee.predict(obs, deterministic=True)[0], model.predict(full_obs, deterministic=True)[0])
 
-    # -i resumes: the iterations and beta's decay go on from the saved model
-    run_module("sb3_a2d.train", "--algo", "a2d", *TINY_RUN, "--eval-freq", "-1", "-i", str(model_path), cwd=tmp_path)
-    resumed = A2D.load(tmp_path / "logs" / "a2d" / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu")
-    assert resumed._n_iterations == 4 and resumed.beta == pytest.approx(0.8**4)
+    # -i resumes: the iterations and beta's decay go on from the saved model. Resuming and replaying run in this
+    # process (rl-zoo returns normally from both), which saves two subprocess start-ups
+    monkeypatch.chdir(tmp_path)
+    n_threads = th.get_num_threads()
+    try:
+        train(["--algo", "a2d", *TINY_RUN, "--eval-freq", "-1", "--no-progress", "-i", str(model_path)])
+        resumed = A2D.load(run_folder.parent / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu")
+        assert resumed._n_iterations == 4 and resumed.beta == pytest.approx(0.8**4)
+        capsys.readouterr()
 
-    # enjoy replays the trainee: it runs on observations that hold the image alone
-    result = run_module(
-        "sb3_a2d.enjoy", "--algo", "a2d", "--env", TIGER_DOOR, "--exp-id", "1", "-n", "40", "--no-render",
-        "--env-kwargs", "observation_keys:['image']", "max_steps:10", cwd=tmp_path,
-    )  # fmt: skip
-    rewards = [float(line.split(":")[1]) for line in result.stdout.splitlines() if line.startswith("Episode Reward")]
+        # enjoy replays the trainee: it runs on observations that hold the image alone
+        enjoy(["--algo", "a2d", "--env", TIGER_DOOR, "--exp-id", "1", "-n", "40", "--no-render",
+               "--env-kwargs", "observation_keys:['image']", "max_steps:10"])  # fmt: skip
+    finally:
+        th.set_num_threads(n_threads)
+    output = capsys.readouterr().out
+    rewards = [float(line.split(":")[1]) for line in output.splitlines() if line.startswith("Episode Reward")]
     assert len(rewards) >= 4 and all(-20.0 <= reward <= 18.0 for reward in rewards)
-    assert "Mean reward" in result.stdout
+    assert "Mean reward" in output
 
 
 def test_optimize_two_trials(tmp_path, monkeypatch):
