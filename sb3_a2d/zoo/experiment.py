@@ -39,7 +39,7 @@ class _ExpertActor:
 
 
 class A2DExperimentManager(ExperimentManager):
-    """rl-zoo3's ``ExperimentManager`` (same arguments) with four changes:
+    """rl-zoo3's ``ExperimentManager`` (same arguments) with five changes:
 
     - on the gridworlds, evaluation during training and the ``--optimize`` objective use stochastic actions;
     - for A2D models, the evaluation callback is :class:`sb3_a2d.A2DEvalCallback`: it also logs the expert's return
