@@ -1,6 +1,10 @@
-# Asymmetric PPO (sb3_a2d.AsymmetricPPO, the paper's "RL (Asym)") on the gridworlds:
-# `python -m sb3_a2d.train --algo asym_ppo --env <id>`. The actor reads the noisy image (through the small CNN), the
-# value function the privileged state; the settings are PPO's entries in ppo.yml (not tuned for this method).
+# Asymmetric PPO (sb3_a2d.AsymmetricPPO, the paper's RL (Asym)) on the gridworlds:
+# `python -m sb3_a2d.train --algo asym_ppo --env <id>`.
+#
+# The actor reads the deployable `image`, the value function the privileged `state`; the env is asked for those
+# two keys. Each part has its own features extractor (the small CNN for the image, flattening for the state).
+# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 interactions per iteration as 8 envs x 256 steps);
+# they are not tuned.
 
 a2d_envs/TigerDoor-v0: &gridworld
   n_timesteps: !!float 2e5

@@ -4,6 +4,9 @@ package's algorithms and envs registered, and a few defaults changed (every rl-z
 ``train``, compared with ``python -m rl_zoo3.train``:
 
 - ``-conf`` defaults to this package's ``zoo_configs/<algo>.yml`` (see :func:`sb3_a2d.zoo.default_config_file`);
+- PyTorch runs on one thread (``--num-threads 1``): for these small networks more threads cost more than they
+  give, and much more on a shared CPU (measured on 2 busy cores: 207 env-steps/s with one thread, 36 with torch's
+  default); ``--num-threads N`` overrides it;
 - a progress bar is on (``--no-progress`` turns it off) and TensorBoard logs go to ``<log folder>/tensorboard``
   (``-tb`` moves them, ``--no-tensorboard`` turns them off); neither applies to ``--optimize``;
 - the experiment manager is :class:`sb3_a2d.zoo.A2DExperimentManager` (stochastic evaluation on the gridworlds,
@@ -30,6 +33,11 @@ from sb3_a2d.zoo.registry import register_zoo_algorithms
 
 TRAIN_PROG = "python -m sb3_a2d.train"
 ENJOY_PROG = "python -m sb3_a2d.enjoy"
+TRAIN_HELP = (
+    "rl-zoo3's train with A2D (--algo a2d) and AsymmetricPPO (--algo asym_ppo) registered and the a2d_envs ids.\n"
+    "Defaults that differ from rl-zoo3: -conf the package's zoo_configs/<algo>.yml, --num-threads 1, a progress bar\n"
+    "(--no-progress turns it off), TensorBoard logs in <log folder>/tensorboard (--no-tensorboard turns them off).\n"
+)
 
 
 def _given(argv: Sequence[str], *flags: str) -> bool:
@@ -67,6 +75,8 @@ def train_arguments(argv: Sequence[str]) -> list[str]:
         config_file = default_config_file(_peek(argv, ["--algo"], "ppo"), _peek(argv, ["--env"], "CartPole-v1"))
         if config_file is not None:
             defaults += ["--conf-file", config_file]
+    if not _given(argv, "--num-threads"):
+        defaults += ["--num-threads", "1"]
     if not (no_progress or optimize or _given(argv, "-P", "--progress")):
         defaults.append("--progress")
     if not (no_tensorboard or optimize or _given(argv, "-tb", "--tensorboard-log")):
@@ -85,6 +95,8 @@ def train(argv: Optional[Sequence[str]] = None) -> None:
 
     register_zoo_algorithms()
     arguments = train_arguments(sys.argv[1:] if argv is None else argv)
+    if "-h" in arguments or "--help" in arguments:
+        print(TRAIN_HELP)
     # rl_zoo3.train.train() builds its ExperimentManager by this module-level name
     saved_manager = rl_zoo3.train.ExperimentManager
     rl_zoo3.train.ExperimentManager = A2DExperimentManager  # type: ignore[misc]

@@ -30,6 +30,7 @@ Converter = Callable[[dict[str, Any]], dict[str, Any]]
 #: sampler: ``"name": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params)``.
 ZOO_SAMPLERS: dict[str, tuple[Sampler, Converter]] = {
     "a2d": (sample_a2d_params, convert_a2d_params),
+    # PPO's search space: AsymmetricPPO takes PPO's arguments, its actor/critic keys stay the YAML entry's
     "asym_ppo": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params),
 }
 
