@@ -1,6 +1,8 @@
 """The paper's environments as Gymnasium ids, registered on ``import a2d_envs``.
 
-``a2d_envs`` depends on Gymnasium and NumPy only; it imports nothing of ``sb3_a2d``.
+``a2d_envs`` depends on Gymnasium and NumPy only; it imports nothing of ``sb3_a2d``. The driving scenario
+(``a2d_envs.driving``) also needs highway-env (the ``driving`` extra); its ids are registered with string entry
+points, so highway-env (and pygame) are imported only when such an env is made.
 """
 
 from a2d_envs.gridworlds import (
@@ -21,11 +23,17 @@ GRIDWORLD_IDS = {
     "a2d_envs/TigerDoor3-v0": "a2d_envs.gridworlds:TigerDoor3Env",
 }
 
-for _env_id, _entry_point in GRIDWORLD_IDS.items():
+DRIVING_IDS = {
+    "a2d_envs/OccludedPedestrian-v0": "a2d_envs.driving:OccludedPedestrianEnv",
+    "a2d_envs/OccludedPedestrianDiscrete-v0": "a2d_envs.driving:OccludedPedestrianDiscreteEnv",
+}
+
+for _env_id, _entry_point in {**GRIDWORLD_IDS, **DRIVING_IDS}.items():
     # The envs truncate at their own ``max_steps`` kwarg, so no TimeLimit wrapper is added
     register(id=_env_id, entry_point=_entry_point)
 
 __all__ = [
+    "DRIVING_IDS",
     "GRIDWORLD_IDS",
     "FrozenLakeEnv",
     "GridWorldEnv",
