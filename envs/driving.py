@@ -73,6 +73,7 @@ STATE_FIELDS = (
 STATE_INDEX = {name: i for i, name in enumerate(STATE_FIELDS)}
 
 POSITION_SCALE = 10.0  # m per unit of the state's positions
+STATE_BOUND = 20.0  # every entry of "state" is within +-20 while an episode runs (positions within 200 m)
 
 # ----- the scene (metres) -----
 LANE_WIDTH = 4.0
@@ -195,7 +196,9 @@ class _Ego(Vehicle):
         super().step(dt)
         # The bicycle model lets the speed overshoot its limits within a step; a car neither reverses nor speeds up
         # past its top speed here
-        self.speed = float(np.clip(self.speed, 0.0, self.MAX_SPEED))
+        self.speed = min(max(self.speed, 0.0), self.MAX_SPEED)
+        if self.target_speed is not None and abs(self.speed - self.target_speed) < 0.01:
+            self.speed = self.target_speed  # the proportional controller would only approach it
 
 
 class _Truck(Obstacle):
@@ -231,12 +234,14 @@ class _Child(Vehicle):
         self.check_collisions = False  # the ego checks its collisions with the child
 
     def act(self, action: Optional[dict] = None) -> None:
+        pass  # its behaviour is in step(), which runs after the ego has moved
+
+    def step(self, dt: float) -> None:
+        # The ego (first in road.vehicles) has already moved in this simulation step, so the trigger sees where it is
         ego_front = self.ego.position[0] + EGO_LENGTH / 2
         if not self.running and self.position[0] - ego_front <= self.trigger_distance:
             self.running = True
         self.speed = self.run_speed if self.running and self.position[1] > CHILD_STOP_Y else 0.0
-
-    def step(self, dt: float) -> None:
         # Straight across the road; no lane bookkeeping (the child follows no lane)
         if self.speed > 0.0:
             self.position[1] = max(self.position[1] - self.speed * dt, CHILD_STOP_Y)
@@ -370,7 +375,7 @@ class OccludedPedestrianEnv(AbstractEnv):
         self.waypoints = np.linspace(ROUTE_START, ROUTE_END, NUM_WAYPOINTS + 1)[1:]
 
         all_spaces = {
-            "state": spaces.Box(-np.inf, np.inf, (len(STATE_FIELDS),), dtype=np.float32),
+            "state": spaces.Box(-STATE_BOUND, STATE_BOUND, (len(STATE_FIELDS),), dtype=np.float32),
             "image": spaces.Box(0, 255, (self.image_size, self.image_size, 3), dtype=np.uint8),
         }
         self.dict_observation_space = spaces.Dict({key: all_spaces[key] for key in self.observation_keys})
@@ -540,7 +545,7 @@ class OccludedPedestrianEnv(AbstractEnv):
         state = np.zeros(len(STATE_FIELDS), dtype=np.float32)
         state[0] = (ego.position[0] - ROUTE_START) / POSITION_SCALE
         state[1] = (ego.position[1] - EGO_LANE_Y) / POSITION_SCALE
-        state[2] = ego.heading
+        state[2] = math.remainder(ego.heading, 2 * math.pi)  # in [-pi, pi]
         state[3] = ego.speed / self.speed_limit
         ego_velocity = ego.speed * np.array([np.cos(ego.heading), np.sin(ego.heading)])
         if self.child is not None:
@@ -548,7 +553,7 @@ class OccludedPedestrianEnv(AbstractEnv):
             state[5:7] = (self.child.position - ego.position) / POSITION_SCALE
             state[7:9] = (np.array([0.0, -self.child.speed]) - ego_velocity) / self.speed_limit
         state[9:11] = (np.asarray(TRUCK_CENTRE) - ego.position) / POSITION_SCALE
-        return state
+        return np.clip(state, -STATE_BOUND, STATE_BOUND, out=state)
 
     def _prepare_image(self) -> None:
         """Precompute the pixel grid in the ego's frame, the ego's own pixels and the static scene's texture."""
@@ -584,7 +589,7 @@ class OccludedPedestrianEnv(AbstractEnv):
         colours = self._texture.take(row * _TEXTURE_SHAPE[1] + column, mode="clip")
 
         shadow = self._shadow()
-        if shadow is not None:
+        if _truck_distance(shadow) <= _VIEW_RADIUS_FROM_EYE:  # else the shadow, which starts at the truck, is out of view
             hidden = _in_shadow(shadow, x, y) & (colours != _TRUCK)
             colours[hidden] = _OCCLUDED
         if self.child is not None and self.child_visible():
@@ -595,18 +600,13 @@ class OccludedPedestrianEnv(AbstractEnv):
         colours[self._speedometer_row : self._speedometer_row + speed_pixels] = _SPEEDOMETER
         return PALETTE.take(colours, axis=0).reshape(self.image_size, self.image_size, 3)
 
-    def _shadow(self) -> Optional[tuple[float, ...]]:
-        """The truck's shadow as seen from the middle of the ego's front, for ``_in_shadow``; None when it cannot
-        reach the image (the truck is farther from the eye than any pixel)."""
+    def _shadow(self) -> tuple[float, ...]:
+        """The truck's shadow as seen from the middle of the ego's front, for ``_in_shadow``."""
         ego = self.ego
         cos, sin = math.cos(ego.heading), math.sin(ego.heading)
         eye_x = ego.position[0] + EGO_LENGTH / 2 * cos
         eye_y = ego.position[1] + EGO_LENGTH / 2 * sin
         tx0, ty0, tx1, ty1 = _truck_box()
-        gap_x = max(tx0 - eye_x, 0.0, eye_x - tx1)
-        gap_y = max(ty0 - eye_y, 0.0, eye_y - ty1)
-        if math.hypot(gap_x, gap_y) > _VIEW_RADIUS_FROM_EYE:
-            return None
         # Corners relative to the eye, and their angles seen from it, measured from the direction of the truck's
         # centre: these lie in (-pi/2, pi/2) while the eye is outside the truck, so there is no wrap-around
         corners = [
@@ -625,8 +625,6 @@ class OccludedPedestrianEnv(AbstractEnv):
         if self.child is None:
             return False
         shadow = self._shadow()
-        if shadow is None:
-            return True
         # Its centre and corners, pulled in by 1 cm so that a corner touching the edge of the shadow does not count
         # (the child is a square that keeps its orientation)
         half = CHILD_SIZE / 2 - 0.01
@@ -634,6 +632,13 @@ class OccludedPedestrianEnv(AbstractEnv):
         x = np.array([cx, cx - half, cx + half, cx + half, cx - half])
         y = np.array([cy, cy - half, cy - half, cy + half, cy + half])
         return bool(not np.all(_in_shadow(shadow, x, y)))
+
+
+def _truck_distance(shadow: tuple[float, ...]) -> float:
+    """Distance from the eye of ``shadow`` to the nearest point of the truck."""
+    eye_x, eye_y = shadow[:2]
+    tx0, ty0, tx1, ty1 = _truck_box()
+    return math.hypot(max(tx0 - eye_x, 0.0, eye_x - tx1), max(ty0 - eye_y, 0.0, eye_y - ty1))
 
 
 def _in_shadow(shadow: tuple[float, ...], x: np.ndarray, y: np.ndarray) -> np.ndarray:
