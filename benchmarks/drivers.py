@@ -20,7 +20,6 @@ import os
 import a2d_envs
 import gymnasium as gym
 import numpy as np
-
 from a2d_envs.driving import CarelessDriver, CautiousDriver, PrivilegedDriver
 
 DRIVERS = (PrivilegedDriver, CautiousDriver, CarelessDriver)
