@@ -78,9 +78,8 @@ def clone_privileged_driver(env_id: str, seed: int, episodes: int = 200, epsilon
     """
     import gymnasium as gym
     import torch as th
-    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
-
     from a2d_envs.driving import PrivilegedDriver
+    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
     env = gym.make(env_id, observation_keys=("state",))
     driver = PrivilegedDriver(env)
@@ -117,11 +116,11 @@ def clone_privileged_driver(env_id: str, seed: int, episodes: int = 200, epsilon
 
 
 def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval_episodes: int) -> dict:
+    import a2d_envs  # noqa: F401  (registers the ids)
     import torch as th
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
 
-    import a2d_envs  # noqa: F401  (registers the ids)
     from sb3_a2d import A2D
 
     th.set_num_threads(1)
@@ -195,8 +194,10 @@ def summarise(rows: list[dict], table_path: str, plot_path: str) -> None:
     for row in rows:
         groups.setdefault((row["env"], row["budget"], row["method"]), []).append(row)
     lines = [
-        "| env | budget | method | seeds | return | % waypoints | % child collisions | % routes completed | "
-        "% child collisions (stochastic) | steps/s |",
+        (
+            "| env | budget | method | seeds | return | % waypoints | % child collisions | % routes completed | "
+            "% child collisions (stochastic) | steps/s |"
+        ),
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (env_id, budget, method), runs in sorted(
