@@ -13,7 +13,10 @@ Methods (every one trains for ``--budget`` env steps on ``--env``, discrete targ
   ``MultiInputActorCriticPolicy`` on ``"state"`` (A2D's ``expert`` must be an ``ActorCriticPolicy``): states
   from episodes in which a random action replaces the driver's with probability 0.3 (so that the clone also knows
   what to do off the driver's own path), labelled with the driver's action, fitted by maximum likelihood. The
-  clone's own scores are stored with the run (``expert_*``);
+  clone's own scores (deterministic, on the same evaluation episodes) are stored with the run (``clone_*``);
+- ``a2d_pretrained`` (not in the paper): A2D whose expert starts from that clone instead of from scratch (the
+  expert is still refined; only the initialisation differs), to separate learning the MDP from adapting to the
+  trainee when the budget is small;
 - ``rl_mdp``: SB3 PPO on ``"state"`` (the omniscient MDP);
 - ``rl_image``: SB3 PPO on ``"image"`` (the POMDP), same network as the A2D trainee.
 
@@ -37,8 +40,14 @@ from typing import Any, Callable
 
 import numpy as np
 
-METHODS = ("a2d", "ail", "rl_mdp", "rl_image")
-LABELS = {"a2d": "A2D (image)", "ail": "AIL (image)", "rl_mdp": "RL (MDP, state)", "rl_image": "RL (image)"}
+METHODS = ("a2d", "a2d_pretrained", "ail", "rl_mdp", "rl_image")
+LABELS = {
+    "a2d": "A2D (image)",
+    "a2d_pretrained": "A2D (image), expert from the clone",
+    "ail": "AIL (image)",
+    "rl_mdp": "RL (MDP, state)",
+    "rl_image": "RL (image)",
+}
 SHARED = {"learning_rate": 3e-4, "batch_size": 64, "n_epochs": 10, "gamma": 0.995, "gae_lambda": 0.9, "ent_coef": 0.01}
 EVAL_SEED = 10_000
 
@@ -125,20 +134,20 @@ def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval
 
     th.set_num_threads(1)
     row: dict[str, Any] = {"env": env_id, "method": method, "seed": seed, "budget": budget, "n_steps": n_steps}
-    if method in ("a2d", "ail"):
+    if method in ("a2d", "a2d_pretrained", "ail"):
         keys = ("state", "image")
     else:
         keys = ("state",) if method == "rl_mdp" else ("image",)
     env = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs={"observation_keys": keys})
     if method == "a2d":
         model = A2D("MultiInputPolicy", env, expert_keys=("state",), trainee_keys=("image",), n_steps=n_steps, seed=seed)
-    elif method == "ail":
+    elif method in ("ail", "a2d_pretrained"):
         start = time.time()
         expert, accuracy, samples = clone_privileged_driver(env_id, seed)
         row["expert_clone"] = {"accuracy": accuracy, "samples": samples, "seconds": round(time.time() - start, 1)}
         row.update(
             {
-                f"expert_{name}": value
+                f"clone_{name}": value
                 for name, value in evaluate(
                     lambda obs, det: expert.predict(obs, deterministic=det)[0], env_id, ("state",), eval_episodes, True
                 ).items()
@@ -149,7 +158,7 @@ def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval
             env,
             expert_keys=("state",),
             trainee_keys=("image",),
-            train_expert=False,
+            train_expert=method == "a2d_pretrained",
             expert=expert,
             n_steps=n_steps,
             seed=seed,
@@ -170,7 +179,7 @@ def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval
         )
         suffix = "" if deterministic else "_stochastic"
         row.update({f"{name}{suffix}": value for name, value in scores.items()})
-    if method == "a2d":
+    if method in ("a2d", "a2d_pretrained"):
         row["divergence"] = float(model.divergence)
         row.update(
             {
