@@ -721,6 +721,8 @@ class _HandCodedDriver:
     """
 
     PLANNED_DECELERATION = 2.0  # m/s^2, well below the 5 m/s^2 the car can do, to leave room for the lag
+    #: Whether the driver ever slows down for the truck (then the discrete env must offer a slow enough target)
+    slows_down: ClassVar[bool] = True
     MARGIN = 3.0  # m before the trigger distance at which the slow speed must be reached
 
     def __init__(self, env: Any) -> None:
@@ -743,7 +745,7 @@ class _HandCodedDriver:
         clear_distance = PARKING_Y - (EGO_LANE_Y - (EGO_WIDTH + CHILD_SIZE) / 2)
         safe_speed = (self.trigger_distance - CHILD_SIZE / 2) * self.child_speed_range[0] / clear_distance
         self.slow_speed = 0.9 * min(safe_speed, self.speed_limit)
-        if self.target_speeds is not None:
+        if self.target_speeds is not None and self.slows_down:
             slow_targets = [speed for speed in self.target_speeds if 0.0 < speed <= self.slow_speed]
             if not slow_targets:
                 raise ValueError(
@@ -843,6 +845,8 @@ class CautiousDriver(_HandCodedDriver):
 class CarelessDriver(_HandCodedDriver):
     """A driver that never slows down (what imitating the privileged driver from the image alone amounts to before
     the child appears): it hits the child in most child episodes."""
+
+    slows_down = False
 
     def _must_slow(self, state: np.ndarray) -> bool:
         return False

@@ -438,6 +438,7 @@ def test_drivers_reject_bad_input():
         CautiousDriver(make(observation_keys=("image",)))
     with pytest.raises(ValueError, match="target_speeds"):
         CautiousDriver(make(DISCRETE_ID, target_speeds=(0.0, 5.0, 10.0)))
+    CarelessDriver(make(DISCRETE_ID, target_speeds=(0.0, 5.0, 10.0)))  # it never slows down, so it needs no slow target
     with pytest.raises(ValueError, match="observation\\['state'\\]"):
         CarelessDriver(make()).predict({"image": np.zeros((48, 48, 3), np.uint8)})
 
