@@ -315,7 +315,7 @@ class OccludedPedestrianEnv(AbstractEnv):
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
 
-    #: Seconds per step and simulation steps per step
+    #: Policy steps per second (0.2 s steps) and simulation steps per second (two per policy step)
     policy_frequency: ClassVar[int] = 5
     simulation_frequency: ClassVar[int] = 10
 
