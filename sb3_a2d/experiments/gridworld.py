@@ -24,10 +24,20 @@ from pathlib import Path
 from typing import Any, Optional
 
 import numpy as np
+import rl_zoo3
 import torch as th
 import yaml
+from gymnasium import spaces
+from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
+from tqdm.auto import tqdm
+
+from sb3_a2d import A2D
+from sb3_a2d.experiments.evaluation import evaluate_returns
+from sb3_a2d.experiments.pre_enc import collect_expert_data, pretrain_state_encoder
+from sb3_a2d.zoo import load_zoo_config, register_zoo_algorithms
 
 #: Gridworld short names (``--env``) and their Gymnasium ids
 ENVS = {name: f"a2d_envs/{name}-v0" for name in ("FrozenLake", "TigerDoor", "TigerDoor1", "TigerDoor2", "TigerDoor3")}
@@ -203,9 +213,6 @@ def evaluate_model(
     model: Any, eval_env: VecEnv, spec: RunSpec, max_episodes: int, max_interactions: Optional[int]
 ) -> dict[str, float]:
     """The deployed policy's stochastic and deterministic returns, and, for A2D, its expert's and F(psi)."""
-    from sb3_a2d import A2D
-    from sb3_a2d.experiments.evaluation import evaluate_returns
-
     if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
         sync_envs_normalization(model.get_env(), eval_env)
 
@@ -238,11 +245,7 @@ def evaluate_model(
 
 def build_model(spec: RunSpec) -> tuple[Any, VecEnv, int]:
     """The method's model on its training env, its evaluation env, and the interactions spent before it started."""
-    from sb3_a2d.zoo import load_zoo_config, register_zoo_algorithms
-
     register_zoo_algorithms()
-    import rl_zoo3
-
     method = METHODS[spec.method]
     env_id = ENVS[spec.env]
     hyperparams = {**method.hyperparams, **dict(spec.overrides)}
@@ -277,12 +280,6 @@ def build_model(spec: RunSpec) -> tuple[Any, VecEnv, int]:
 def pretrain_encoder(spec: RunSpec, config: Any, env: VecEnv) -> tuple[Path, int]:
     """Pre-Enc's encoder, fitted on ``pretrain_samples`` interactions of the RL (MDP) expert; returns its file and
     the interactions those rollouts cost."""
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.preprocessing import is_image_space
-    from gymnasium import spaces
-
-    from sb3_a2d.experiments.pre_enc import collect_expert_data, pretrain_state_encoder
-
     expert = PPO.load(spec.expert_folder / "expert.zip", device="cpu")
 
     def predict(observation: dict, deterministic: bool) -> np.ndarray:
@@ -306,8 +303,6 @@ def run(spec: RunSpec, progress: Optional[Any] = None) -> dict[str, Any]:
     th.set_num_threads(1)
     start = time.perf_counter()
     model, eval_env, offset = build_model(spec)
-    from sb3_a2d.zoo import load_zoo_config
-
     budget = spec.budget or load_zoo_config(METHODS[spec.method].algo, ENVS[spec.env]).n_timesteps
     callback = GridworldEvalCallback(spec, eval_env, offset, progress)
     model.learn(budget, callback=callback)
@@ -376,8 +371,6 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
 
 def run_all(specs: list[RunSpec], workers: int) -> float:
     """Run every unfinished spec (RL (MDP) first, as others may need its expert); returns the wall-clock seconds."""
-    from tqdm.auto import tqdm
-
     todo = [spec for spec in specs if not spec.finished]
     skipped = len(specs) - len(todo)
     if skipped:

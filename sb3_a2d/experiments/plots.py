@@ -15,10 +15,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
+import a2d_envs  # noqa: F401  (registers the ids)
 import gymnasium as gym
 import numpy as np
 
-import a2d_envs  # noqa: F401  (registers the ids)
 from sb3_a2d.experiments.gridworld import ENVS, METHODS
 
 #: What the paper reports, per method (Fig. 3 and its text; appendix B for Tiger Door 1-3)
