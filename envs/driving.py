@@ -45,6 +45,7 @@ import math
 from typing import Any, ClassVar, Optional, Sequence, Union
 
 import numpy as np
+from a2d_envs.validation import check_view_arguments
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import ActionType
@@ -354,13 +355,7 @@ class OccludedPedestrianEnv(AbstractEnv):
             raise ValueError(f"max_steering must be in (0, pi/4] rad, got {max_steering!r}")
         if int(image_size) != image_size or image_size < 16:
             raise ValueError(f"image_size must be an integer >= 16 (NatureCNN needs >= 36), got {image_size!r}")
-        unknown = [key for key in observation_keys if key not in OBSERVATION_KEYS]
-        if unknown or len(observation_keys) == 0:
-            raise ValueError(
-                f"observation_keys must be a non-empty subset of {OBSERVATION_KEYS}, got {tuple(observation_keys)}"
-            )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        check_view_arguments(observation_keys, OBSERVATION_KEYS, render_mode, self.metadata["render_modes"])
 
         self.child_probability = float(child_probability)
         self.child_speed_range = (float(child_speed_range[0]), float(child_speed_range[1]))

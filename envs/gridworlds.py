@@ -20,6 +20,7 @@ from typing import Any, ClassVar, Optional, Sequence
 
 import gymnasium as gym
 import numpy as np
+from a2d_envs.validation import check_view_arguments
 from gymnasium import spaces
 
 Cell = tuple[int, int]
@@ -107,13 +108,7 @@ class GridWorldEnv(gym.Env):
             raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
         if not np.isfinite(image_noise) or image_noise < 0:
             raise ValueError(f"image_noise must be a non-negative fraction of full scale (e.g. 0.05), got {image_noise!r}")
-        unknown = [key for key in observation_keys if key not in OBSERVATION_KEYS]
-        if unknown or len(observation_keys) == 0:
-            raise ValueError(
-                f"observation_keys must be a non-empty subset of {OBSERVATION_KEYS}, got {tuple(observation_keys)}"
-            )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        check_view_arguments(observation_keys, OBSERVATION_KEYS, render_mode, self.metadata["render_modes"])
         self.max_steps = int(max_steps)
         self.image_noise = float(image_noise)
         self.observation_keys = tuple(key for key in OBSERVATION_KEYS if key in observation_keys)
