@@ -250,7 +250,6 @@ def build_model(spec: RunSpec) -> tuple[Any, VecEnv, int]:
     env_id = ENVS[spec.env]
     hyperparams = {**method.hyperparams, **dict(spec.overrides)}
     offset = 0
-    pretrained: Optional[Path] = None
     if method.needs_expert:
         with open(spec.expert_folder / "expert.json") as file:
             offset = json.load(file)["interactions"]
