@@ -2,12 +2,16 @@
 
 Usage::
 
-    python benchmarks/driving_comparison.py --methods a2d ail rl_mdp rl_image --seeds 0 1 2 --budget 100000
+    python benchmarks/driving_comparison.py --methods a2d ail rl_mdp rl_image --seeds 0 1 2 --workers 2
+    python benchmarks/driving_comparison.py --methods a2d --set beta=0.0   # A2D variants: overrides of its entry
     python benchmarks/driving_comparison.py --summary   # table (Markdown) and plot of what the file holds
 
-Methods (every one trains for ``--budget`` env steps on ``--env``, discrete target speeds by default):
+Every method is built from its rl-zoo entry, exactly as ``python -m sb3_a2d.train`` builds it (A2D, AIL:
+``zoo_configs/a2d.yml``; PPO: ``zoo_configs/ppo.yml``), and trains for ``--budget`` env steps (default: the A2D
+entry's ``n_timesteps``) on ``--env`` (discrete target speeds by default). ``--set key=value`` overrides the A2D
+entry (not PPO's) and names the run's setup.
 
-- ``a2d``: ``sb3_a2d.A2D`` with its defaults, expert on ``"state"``, trainee on ``"image"``;
+- ``a2d``: ``sb3_a2d.A2D``, expert on ``"state"``, trainee on ``"image"``;
 - ``ail``: ``A2D(train_expert=False, expert=...)``, the trainee imitating a frozen expert from the image. The
   expert is ``PrivilegedDriver`` (the paper's hand-coded expert) behaviour-cloned into an SB3
   ``MultiInputActorCriticPolicy`` on ``"state"`` (A2D's ``expert`` must be an ``ActorCriticPolicy``): states
@@ -20,15 +24,14 @@ Methods (every one trains for ``--budget`` env steps on ``--env``, discrete targ
 - ``rl_mdp``: SB3 PPO on ``"state"`` (the omniscient MDP);
 - ``rl_image``: SB3 PPO on ``"image"`` (the POMDP), same network as the A2D trainee.
 
-PPO uses A2D's defaults for the shared settings (``n_steps``, batch 64, 10 epochs, lr 3e-4, gamma 0.995, GAE
-lambda 0.9, entropy 0.01). After training, the policy that would be deployed (A2D's and AIL's trainee, PPO's
+After training, the policy that would be deployed (A2D's and AIL's trainee, PPO's
 policy) drives ``--eval-episodes`` seeded episodes (seeds 10_000 + i, the child drawn as in training), acting
 deterministically, and again stochastically. Reported: mean return, % of waypoints collected, % of child
 episodes ending in a child collision, % of routes completed.
 
-Each (env, method, seed, budget) run is one line of the JSONL file ``--out``; finished runs are skipped, so the
+Each (env, method, seed, budget, setup) run is one line of the JSONL file ``--out``; finished runs are skipped, so the
 script can be stopped and resumed. One torch thread per run (the machine is shared); ``--workers`` runs in
-parallel processes.
+parallel processes. Rows from before the entries existed carry the setup ``LEGACY_SETUP``.
 """
 
 import argparse
@@ -50,6 +53,16 @@ LABELS = {
 }
 SHARED = {"learning_rate": 3e-4, "batch_size": 64, "n_epochs": 10, "gamma": 0.995, "gae_lambda": 0.9, "ent_coef": 0.01}
 EVAL_SEED = 10_000
+# Rows written before the methods read their rl-zoo entries (A2D's and PPO's constructor defaults, one env)
+LEGACY_SETUP = "constructor defaults, 1 env x 1024 steps, NatureCNN"
+
+
+A2D_METHODS = ("a2d", "a2d_pretrained", "ail")
+
+
+def setup_name(overrides: dict[str, Any]) -> str:
+    """How a run was configured: its rl-zoo entry and the ``--set`` overrides on top (A2D's only)."""
+    return " ".join(["zoo entry"] + [f"{key}={value}" for key, value in sorted(overrides.items())])
 
 
 def evaluate(predict: Callable, env_id: str, keys: tuple[str, ...], episodes: int, deterministic: bool) -> dict:
@@ -124,24 +137,21 @@ def clone_privileged_driver(env_id: str, seed: int, episodes: int = 200, epsilon
     return policy, accuracy, len(states)
 
 
-def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval_episodes: int) -> dict:
-    import a2d_envs  # noqa: F401  (registers the ids)
-    import torch as th
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.env_util import make_vec_env
+def build_model(env_id: str, method: str, seed: int, overrides: dict[str, Any], row: dict[str, Any]) -> Any:
+    """The method's model from its rl-zoo entry (``zoo_configs/a2d.yml`` or ``ppo.yml``), as ``sb3_a2d.train``
+    builds it; the rollout shape and the expert clone's scores go into ``row``."""
+    import rl_zoo3
 
-    from sb3_a2d import A2D
+    from sb3_a2d.zoo import load_zoo_config
 
-    th.set_num_threads(1)
-    row: dict[str, Any] = {"env": env_id, "method": method, "seed": seed, "budget": budget, "n_steps": n_steps}
-    if method in ("a2d", "a2d_pretrained", "ail"):
-        keys = ("state", "image")
+    if method in A2D_METHODS:
+        config = load_zoo_config("a2d", env_id, hyperparams=overrides)
     else:
-        keys = ("state",) if method == "rl_mdp" else ("image",)
-    env = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs={"observation_keys": keys})
-    if method == "a2d":
-        model = A2D("MultiInputPolicy", env, expert_keys=("state",), trainee_keys=("image",), n_steps=n_steps, seed=seed)
-    elif method in ("ail", "a2d_pretrained"):
+        keys = ["state"] if method == "rl_mdp" else ["image"]
+        config = load_zoo_config("ppo", env_id, env_kwargs={"observation_keys": keys})
+    row.update(n_envs=config.n_envs, n_steps=config.hyperparams["n_steps"])
+    kwargs = dict(config.hyperparams)
+    if method in ("ail", "a2d_pretrained"):
         start = time.time()
         expert, accuracy, samples = clone_privileged_driver(env_id, seed)
         row["expert_clone"] = {"accuracy": accuracy, "samples": samples, "seconds": round(time.time() - start, 1)}
@@ -149,24 +159,23 @@ def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval
             {
                 f"clone_{name}": value
                 for name, value in evaluate(
-                    lambda obs, det: expert.predict(obs, deterministic=det)[0], env_id, ("state",), eval_episodes, True
+                    lambda obs, det: expert.predict(obs, deterministic=det)[0], env_id, ("state",), row["eval_episodes"], True
                 ).items()
             }
         )
-        model = A2D(
-            "MultiInputPolicy",
-            env,
-            expert_keys=("state",),
-            trainee_keys=("image",),
-            train_expert=method == "a2d_pretrained",
-            expert=expert,
-            n_steps=n_steps,
-            seed=seed,
-        )
-    elif method in ("rl_mdp", "rl_image"):
-        model = PPO("MultiInputPolicy", env, n_steps=n_steps, seed=seed, **SHARED)
-    else:
-        raise ValueError(f"Unknown method {method!r}; choose from {METHODS}")
+        kwargs.update(train_expert=method == "a2d_pretrained", expert=expert)
+    env = config.make_vec_env(seed=seed)
+    return rl_zoo3.ALGOS[config.algo](env=env, seed=seed, device="cpu", **kwargs)
+
+
+def run_one(env_id: str, method: str, seed: int, budget: int, overrides: dict[str, Any], eval_episodes: int) -> dict:
+    import a2d_envs  # noqa: F401  (registers the ids)
+    import torch as th
+
+    th.set_num_threads(1)
+    row: dict[str, Any] = {"env": env_id, "method": method, "seed": seed, "budget": budget, "setup": setup_name(overrides)}
+    row["eval_episodes"] = eval_episodes
+    model = build_model(env_id, method, seed, overrides, row)
 
     start = time.time()
     model.learn(budget)
@@ -192,28 +201,44 @@ def run_one(env_id: str, method: str, seed: int, budget: int, n_steps: int, eval
     return row
 
 
+def method_overrides(method: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    """``--set`` applies to the A2D entry only."""
+    return overrides if method in A2D_METHODS else {}
+
+
+def load_budget(env_id: str, overrides: dict[str, Any]) -> int:
+    """The A2D entry's ``n_timesteps`` (every method trains for the same budget)."""
+    import a2d_envs  # noqa: F401
+
+    from sb3_a2d.zoo import load_zoo_config
+
+    return load_zoo_config("a2d", env_id, hyperparams=overrides).n_timesteps
+
+
 def quartiles(values: list[float]) -> str:
     q25, q50, q75 = np.percentile(values, [25, 50, 75])
     return f"{q50:.1f} [{q25:.1f}, {q75:.1f}]"
 
 
 def summarise(rows: list[dict], table_path: str, plot_path: str) -> None:
-    """Median and quartiles over seeds per (env, budget, method): a Markdown table and a bar plot."""
+    """Median and quartiles over seeds per (env, setup, budget, method): a Markdown table, and a bar plot of
+    the largest budget of each method in the entries' own setup (``zoo entry``)."""
     groups: dict[tuple, list[dict]] = {}
     for row in rows:
-        groups.setdefault((row["env"], row["budget"], row["method"]), []).append(row)
+        groups.setdefault((row["env"], row.get("setup", LEGACY_SETUP), row["budget"], row["method"]), []).append(row)
     lines = [
         (
-            "| env | budget | method | seeds | return | % waypoints | % child collisions | % routes completed | "
+            "| env | setup | budget | method | seeds | return | % waypoints | % child collisions | % routes completed | "
             "% child collisions (stochastic) | steps/s |"
         ),
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for (env_id, budget, method), runs in sorted(
-        groups.items(), key=lambda item: (item[0][0], item[0][1], METHODS.index(item[0][2]))
+    for (env_id, setup, budget, method), runs in sorted(
+        groups.items(),
+        key=lambda item: (item[0][0], item[0][1] == LEGACY_SETUP, item[0][1], item[0][2], METHODS.index(item[0][3])),
     ):
         lines.append(
-            f"| {env_id.split('/')[1]} | {budget} | {LABELS[method]} | {len(runs)} | "
+            f"| {env_id.split('/')[1]} | {setup} | {budget} | {LABELS[method]} | {len(runs)} | "
             + " | ".join(
                 quartiles([run[key] for run in runs])
                 for key in (
@@ -241,7 +266,9 @@ def summarise(rows: list[dict], table_path: str, plot_path: str) -> None:
     import matplotlib.pyplot as plt
 
     latest = {}
-    for (env_id, budget, method), runs in groups.items():
+    for (env_id, setup, budget, method), runs in groups.items():
+        if setup != setup_name({}):
+            continue
         if (env_id, method) not in latest or budget > latest[env_id, method][0]:
             latest[env_id, method] = (budget, runs)
     env_ids = sorted({env_id for env_id, _ in latest})
@@ -259,7 +286,7 @@ def summarise(rows: list[dict], table_path: str, plot_path: str) -> None:
                 ax.scatter([i] * len(values), values, color="black", s=8, zorder=3)
             ax.set_xticks(range(len(methods)), [f"{LABELS[m]}\n{latest[env_id, m][0] // 1000}k" for m in methods], fontsize=7)
             ax.set_title(f"{env_id.split('/')[1]}: {title}", fontsize=9)
-    fig.suptitle("Median, quartiles (bars) and seeds (dots); deterministic policies", fontsize=9)
+    fig.suptitle("Median, quartiles (bars) and seeds (dots); deterministic policies; the zoo entries' setup", fontsize=9)
     fig.tight_layout()
     fig.savefig(plot_path, dpi=100)
     plt.close(fig)
@@ -271,8 +298,8 @@ def main() -> None:
     parser.add_argument("--env", default="a2d_envs/OccludedPedestrianDiscrete-v0")
     parser.add_argument("--methods", nargs="+", default=list(METHODS), choices=METHODS)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
-    parser.add_argument("--budget", type=int, default=100_000, help="env steps of training per run")
-    parser.add_argument("--n-steps", type=int, default=1024, help="env steps per iteration (A2D and PPO)")
+    parser.add_argument("--budget", type=int, default=None, help="env steps of training per run (default: the entry's)")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="overrides of the zoo entries")
     parser.add_argument("--eval-episodes", type=int, default=100)
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", default="benchmarks/results/driving_comparison.jsonl")
@@ -291,12 +318,16 @@ def main() -> None:
         summarise(rows, args.table, args.plot)
         return
 
-    done = {(row["env"], row["method"], row["seed"], row["budget"], row["n_steps"]) for row in rows}
+    from sb3_a2d.experiments.gridworld import parse_overrides
+
+    overrides = dict(parse_overrides(args.set))
+    budget = args.budget or load_budget(args.env, overrides)
+    done = {(row["env"], row["method"], row["seed"], row["budget"], row.get("setup", LEGACY_SETUP)) for row in rows}
     todo = [
         (method, seed)
         for seed in args.seeds
         for method in args.methods
-        if (args.env, method, seed, args.budget, args.n_steps) not in done
+        if (args.env, method, seed, budget, setup_name(method_overrides(method, overrides))) not in done
     ]
     print(f"{len(todo)} runs to do, {len(done)} already in {args.out}", flush=True)
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
@@ -311,7 +342,7 @@ def main() -> None:
             flush=True,
         )
 
-    jobs = [(args.env, method, seed, args.budget, args.n_steps, args.eval_episodes) for method, seed in todo]
+    jobs = [(args.env, method, seed, budget, method_overrides(method, overrides), args.eval_episodes) for method, seed in todo]
     if args.workers == 1:
         for job in jobs:
             record(run_one(*job))

@@ -97,6 +97,54 @@ def test_gradient_identity(expert_update):
     np.testing.assert_allclose(np.sort(batch.advantages.numpy()), np.sort(advantages), rtol=1e-6)
 
 
+def test_expert_divergence_is_the_mean_kl():
+    model = A2D("MultiInputPolicy", tiger_door(), beta=0.0, seed=0, **COMPACT)
+    sharpen(model.expert)
+    fresh_rollout(model)
+    batch = next(model.rollout_buffer.get(batch_size=None))
+    distribution = model.expert.get_distribution(model.policy.expert_observation(batch.observations))
+    divergence = model.expert_divergence(batch, distribution)
+    # By hand: sum_a p log(p / q) with p the expert's and q the trainee's action probabilities
+    p = distribution.distribution.probs.detach().numpy()
+    with th.no_grad():
+        q = model.trainee.get_distribution(model.policy.trainee_observation(batch.observations)).distribution.probs.numpy()
+    assert divergence.item() == pytest.approx(float(np.mean(np.sum(p * np.log(p / q), axis=1))), rel=1e-4)
+    assert divergence.item() > 0.3  # the sharpened expert is far from the near-uniform trainee
+    # Differentiable in the expert only
+    divergence.backward()
+    assert all(param.grad is None for param in model.trainee.parameters())
+    assert any(param.grad is not None and param.grad.abs().max() > 0 for param in actor_parameters(model.expert))
+
+
+@pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
+def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(expert_update):
+    """With the advantages zeroed and no entropy bonus, only the divergence term moves the expert's actor."""
+
+    def divergence_after_refine(coef: float) -> float:
+        model = A2D(
+            "MultiInputPolicy",
+            tiger_door(),
+            expert_update=expert_update,
+            beta=0.0,
+            ent_coef=0.0,
+            expert_divergence_coef=coef,
+            seed=0,
+            **COMPACT,
+        )
+        sharpen(model.expert)
+        fresh_rollout(model)
+        model.rollout_buffer.advantages[:] = 0.0
+        before = model.policy_divergence()
+        model.refine_expert()
+        return before, model.policy_divergence()
+
+    before, unchanged = divergence_after_refine(0.0)
+    assert unchanged == pytest.approx(before, rel=1e-4)
+    before, pulled = divergence_after_refine(5.0)
+    # PPO takes n_epochs of minibatch steps; TRPO one step inside its KL trust region of 0.01
+    assert pulled < (0.9 if expert_update == "ppo" else 0.99) * before
+
+
 def test_ppo_at_beta_one_is_ppo():
     """With beta = 1 the importance weights are exactly 1 and the expert's loss is PPO's clipped surrogate,
     also away from theta_old (where clipping is active)."""
@@ -455,6 +503,8 @@ def test_bad_input():
         A2D("MultiInputPolicy", env, ent_coef="exp_0.1", **COMPACT)
     with pytest.raises(ValueError, match="expert_update"):
         A2D("MultiInputPolicy", env, expert_update="sac", **COMPACT)
+    with pytest.raises(ValueError, match="expert_divergence_coef must be >= 0"):
+        A2D("MultiInputPolicy", env, expert_divergence_coef=-1.0, **COMPACT)
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
         A2D("MultiInputPolicy", env, trainee_keys=("compact",), n_steps=64, batch_size=48)
     other = A2D("MultiInputPolicy", gym.make("a2d_envs/FrozenLake-v0", observation_keys=("state", "compact")), **COMPACT)

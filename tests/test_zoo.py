@@ -149,7 +149,7 @@ def test_every_yaml_entry_builds(algo, env_id):
     obs = env.reset()
     assert obs["image"].dtype == np.uint8  # never normalised
     action, _ = model.predict(obs)
-    assert env.action_space.contains(int(action[0]))
+    assert env.action_space.contains(action[0])
     # Every policy that reads the image does so through the small CNN
     if algo == "a2d":
         assert list(model.trainee.observation_space.spaces) == ["image"]
@@ -166,7 +166,7 @@ def test_every_yaml_entry_builds(algo, env_id):
 
 def test_every_env_has_an_entry_for_every_algorithm():
     for algo in ("a2d", "ppo", "asym_ppo"):
-        assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS)
+        assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS) | set(a2d_envs.DRIVING_IDS)
 
 
 def test_normalization_never_touches_images():

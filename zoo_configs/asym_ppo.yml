@@ -32,3 +32,13 @@ a2d_envs/TigerDoor2-v0:
 
 a2d_envs/TigerDoor3-v0:
   <<: *gridworld
+
+# The occluded-pedestrian scenario: A2D's rollout shape (8 envs x 128 steps) and 4-px patches for the 48x48 image.
+a2d_envs/OccludedPedestrianDiscrete-v0: &driving
+  <<: *gridworld
+  n_timesteps: !!float 1e5
+  n_steps: 128
+  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4), critic_features_extractor_class='stable_baselines3.common.torch_layers.CombinedExtractor', critic_features_extractor_kwargs={})"
+
+a2d_envs/OccludedPedestrian-v0:
+  <<: *driving

@@ -32,3 +32,14 @@ a2d_envs/TigerDoor2-v0:
 
 a2d_envs/TigerDoor3-v0:
   <<: *gridworld
+
+# The occluded-pedestrian scenario: RL (image), and RL (MDP) with --env-kwargs observation_keys:"['state']";
+# A2D's rollout shape (8 envs x 128 steps) and 4-px patches for the 48x48 image.
+a2d_envs/OccludedPedestrianDiscrete-v0: &driving
+  <<: *gridworld
+  n_timesteps: !!float 1e5
+  n_steps: 128
+  policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4))"
+
+a2d_envs/OccludedPedestrian-v0:
+  <<: *driving

@@ -11,7 +11,7 @@ from gymnasium import spaces
 from sb3_contrib.common.utils import conjugate_gradient_solver, flat_grad
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.distributions import kl_divergence
+from stable_baselines3.common.distributions import Distribution, kl_divergence
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 from stable_baselines3.common.save_util import load_from_zip_file
@@ -107,6 +107,11 @@ class A2D(OnPolicyAlgorithm):
     :param advantage_std_floor: Lower bound of the standard deviation used to normalize advantages: once the
         returns are nearly constant, normalizing by a tiny std blows noise up into full-size policy steps
     :param max_importance_weight: If set, truncate the importance weights pi_theta_old / pi_beta at this value
+    :param expert_divergence_coef: Weight of the divergence F = KL(pi_theta(.|s) || pi_psi(.|b)) on the rollout in
+        the expert's loss (0, the paper's update, by default). GAE advantages carry what the expert knows of the
+        hidden state (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the
+        trainee cannot represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the
+        expert knows it holds). This term keeps the expert where the trainee can follow it
     :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
         or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
         a sharp policy at the end: the stochastic trainee is what gets evaluated)
@@ -164,6 +169,7 @@ class A2D(OnPolicyAlgorithm):
         normalize_advantage: bool = True,
         advantage_std_floor: float = 1.0,
         max_importance_weight: Optional[float] = 10.0,
+        expert_divergence_coef: float = 0.0,
         ent_coef: Union[float, str, Schedule] = 0.01,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
@@ -225,6 +231,7 @@ class A2D(OnPolicyAlgorithm):
         self.normalize_advantage = normalize_advantage
         self.advantage_std_floor = advantage_std_floor
         self.max_importance_weight = max_importance_weight
+        self.expert_divergence_coef = expert_divergence_coef
         self.target_kl = target_kl
         self.trust_region_kl = trust_region_kl
         self.cg_max_steps = cg_max_steps
@@ -283,6 +290,10 @@ class A2D(OnPolicyAlgorithm):
             raise ValueError(f"beta must lie in [0, 1] (the probability that the expert acts), got {self.beta}.")
         if not 0.0 <= self.beta_decay <= 1.0:
             raise ValueError(f"beta_decay must lie in [0, 1] (1 keeps beta fixed), got {self.beta_decay}.")
+        if not self.expert_divergence_coef >= 0.0:
+            raise ValueError(
+                f"expert_divergence_coef must be >= 0 (0 is the paper's update), got {self.expert_divergence_coef}."
+            )
         if self.expert_update not in ("ppo", "trpo"):
             raise ValueError(f"expert_update must be 'ppo' or 'trpo', got {self.expert_update!r}.")
         if self.batch_size < 2 and self.normalize_advantage:
@@ -336,6 +347,9 @@ class A2D(OnPolicyAlgorithm):
             self.q_optimizer = th.optim.Adam(self.policy.trainee_q.parameters(), lr=self.q_learning_rate)
         self.clip_range = FloatSchedule(self.clip_range)
         self.ent_coef_schedule = _as_schedule(self.ent_coef, "ent_coef")
+        # Per-iteration loss records, so that each step can also be called on its own
+        self._trainee_value_losses: list[float] = []
+        self._q_losses: list[float] = []
 
     def _current_ent_coef(self) -> float:
         return self.ent_coef_schedule(self._current_progress_remaining)
@@ -516,6 +530,19 @@ class A2D(OnPolicyAlgorithm):
         std = th.clamp(advantages.std(), min=self.advantage_std_floor) + 1e-8
         return (advantages - advantages.mean()) / std
 
+    def expert_divergence(self, batch: A2DRolloutBufferSamples, distribution: Distribution) -> th.Tensor:
+        """F on a rollout batch: the mean KL(pi_theta(.|s) || pi_psi(.|b)), differentiable in theta only.
+
+        :param batch: Rollout samples
+        :param distribution: The expert's action distribution on the batch, under the current parameters
+        :return: the mean divergence
+        """
+        with th.no_grad():
+            trainee_distribution = copy.copy(
+                self.trainee.get_distribution(self.policy.trainee_observation(batch.observations))
+            )
+        return kl_divergence(distribution, trainee_distribution).mean()
+
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """The expert's surrogate loss on a minibatch, given log pi_theta(a | s) under the current parameters.
 
@@ -541,16 +568,21 @@ class A2D(OnPolicyAlgorithm):
     def _refine_expert_ppo(self) -> None:
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         ent_coef = self._current_ent_coef()
-        policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls = [], [], [], [], []
+        policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls, divergences = [], [], [], [], [], []
         for epoch in range(self.n_epochs):
             stop = False
             for batch in self.rollout_buffer.get(self.batch_size):
-                values, log_prob, entropy = self.expert.evaluate_actions(
-                    self.policy.expert_observation(batch.observations), self._actions(batch)
-                )
+                expert_obs = self.policy.expert_observation(batch.observations)
+                latent_pi, values = latent_and_value(self.expert, expert_obs)
+                distribution = self.expert._get_action_dist_from_latent(latent_pi)
+                log_prob, entropy = distribution.log_prob(self._actions(batch)), distribution.entropy()
                 policy_loss, ratio = self.expert_policy_loss(batch, log_prob)
                 value_loss = F.mse_loss(batch.returns, values.flatten())
                 entropy_loss = -th.mean(entropy) if entropy is not None else th.mean(log_prob)
+                if self.expert_divergence_coef > 0:
+                    divergence = self.expert_divergence(batch, distribution)
+                    policy_loss = policy_loss + self.expert_divergence_coef * divergence
+                    divergences.append(divergence.item())
                 with th.no_grad():
                     log_ratio = log_prob - batch.expert_log_prob
                     approx_kl = th.mean(th.exp(log_ratio) - 1 - log_ratio).item()
@@ -580,6 +612,8 @@ class A2D(OnPolicyAlgorithm):
         self.logger.record("train/clip_fraction", np.mean(clip_fractions) if clip_fractions else np.nan)
         self.logger.record("train/approx_kl", np.mean(approx_kls) if approx_kls else np.nan)
         self.logger.record("train/clip_range", clip_range)
+        if divergences:
+            self.logger.record("train/expert_divergence", np.mean(divergences))
         self.logger.record("train/ent_coef", ent_coef)
 
     def _refine_expert_trpo(self) -> None:
@@ -595,6 +629,8 @@ class A2D(OnPolicyAlgorithm):
         entropy = distribution.entropy().mean()
         ent_coef = self._current_ent_coef()
         objective = -policy_loss + ent_coef * entropy
+        if self.expert_divergence_coef > 0:
+            objective = objective - self.expert_divergence_coef * self.expert_divergence(batch, distribution)
         kl_div = kl_divergence(distribution, old_distribution).mean()
 
         objective_grad = flat_grad(objective, params, retain_graph=True)
@@ -615,6 +651,8 @@ class A2D(OnPolicyAlgorithm):
                 distribution = self.expert.get_distribution(expert_obs)
                 candidate_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
                 candidate = -candidate_loss + ent_coef * distribution.entropy().mean()
+                if self.expert_divergence_coef > 0:
+                    candidate = candidate - self.expert_divergence_coef * self.expert_divergence(batch, distribution)
                 step_kl = kl_divergence(distribution, old_distribution).mean().item()
                 if step_kl < self.trust_region_kl and candidate.item() > objective.item():
                     success, new_objective = True, candidate.item()
@@ -727,8 +765,7 @@ class A2D(OnPolicyAlgorithm):
         """One A2D update after :meth:`gather_under_mixture`: refine the expert, project the trainee, anneal beta."""
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.expert.optimizer, self.trainee.optimizer])
-        self._trainee_value_losses: list[float] = []
-        self._q_losses: list[float] = []
+        self._trainee_value_losses, self._q_losses = [], []
         if self.train_expert:
             self.refine_expert()
         self.project_trainee()
