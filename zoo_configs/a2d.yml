@@ -13,9 +13,12 @@
 #   ended at 2.00 / 1.98 / 1.96 over 100 episodes. 8 envs x 256 steps gather the same 2048 interactions per
 #   iteration as 1 x 2048; the rollout is 4x faster, the whole run 1.3x (8-8.5 min for 100k here; 22 min for
 #   200k with one env).
-# - Frozen Lake, compact trainee, 200k: expert_update trpo is not reliably solved yet (-8.8 / -0.1 / 3.6 on 3
-#   seeds, optimum 4). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's Q function, which the
-#   paper finds necessary there.
+# - expert_divergence_coef 1.0 (the divergence F in the expert's loss, not in the paper's update): without it the
+#   expert learns to exploit the hidden ice in Frozen Lake and the trainee's average of it walks onto the ice
+#   (compact trainee, 200k, 3 seeds: final 3.83 / 2.47 / -10.9, optimum 4; lambda 0.5 and use_q did not help).
+#   With it, compact trainee, 200k, 3 seeds: Frozen Lake 4.00 / 4.00 / 4.00, Tiger Door 2.00 / 2.00 / (see the
+#   README, "Measured so far"). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's Q function,
+#   which the paper finds necessary there.
 
 a2d_envs/FrozenLake-v0: &gridworld
   n_timesteps: !!float 2e5
@@ -23,6 +26,7 @@ a2d_envs/FrozenLake-v0: &gridworld
   expert_keys: [state]
   trainee_keys: [image]
   expert_update: trpo
+  expert_divergence_coef: 1.0
   n_envs: 8
   n_steps: 256
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
