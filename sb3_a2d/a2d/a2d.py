@@ -507,7 +507,8 @@ class A2D(OnPolicyAlgorithm):
     def refine_expert(self) -> None:
         """Step 2 (Algorithm 1, line 11): the importance-weighted policy gradient of eq. ``a2d_update``.
 
-        With ``use_q``, the advantage is Q(b, a) - V(b) of the trainee instead of GAE on V_beta. Both value
+        With ``use_q``, the advantage is Q(b, a) - V(b) of the trainee instead of GAE on V_beta. With
+        ``expert_divergence_coef`` > 0, the divergence F on the rollout joins the expert's loss. Both value
         functions (and Q) regress on the same GAE returns, each on its own keys.
         """
         if self.use_q:
@@ -530,17 +531,20 @@ class A2D(OnPolicyAlgorithm):
         std = th.clamp(advantages.std(), min=self.advantage_std_floor) + 1e-8
         return (advantages - advantages.mean()) / std
 
-    def expert_divergence(self, batch: A2DRolloutBufferSamples, distribution: Distribution) -> th.Tensor:
+    def expert_divergence(
+        self, batch: A2DRolloutBufferSamples, distribution: Distribution, trainee_distribution: Optional[Distribution] = None
+    ) -> th.Tensor:
         """F on a rollout batch: the mean KL(pi_theta(.|s) || pi_psi(.|b)), differentiable in theta only.
 
         :param batch: Rollout samples
         :param distribution: The expert's action distribution on the batch, under the current parameters
+        :param trainee_distribution: The trainee's on the same batch, if already computed (it is held fixed)
         :return: the mean divergence
         """
-        with th.no_grad():
-            trainee_distribution = copy.copy(
-                self.trainee.get_distribution(self.policy.trainee_observation(batch.observations))
-            )
+        if trainee_distribution is None:
+            with th.no_grad():
+                trainee_obs = self.policy.trainee_observation(batch.observations)
+                trainee_distribution = copy.copy(self.trainee.get_distribution(trainee_obs))
         return kl_divergence(distribution, trainee_distribution).mean()
 
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
@@ -629,8 +633,14 @@ class A2D(OnPolicyAlgorithm):
         entropy = distribution.entropy().mean()
         ent_coef = self._current_ent_coef()
         objective = -policy_loss + ent_coef * entropy
+        trainee_distribution, accepted_divergence = None, np.nan
         if self.expert_divergence_coef > 0:
-            objective = objective - self.expert_divergence_coef * self.expert_divergence(batch, distribution)
+            with th.no_grad():
+                trainee_obs = self.policy.trainee_observation(batch.observations)
+                trainee_distribution = copy.copy(self.trainee.get_distribution(trainee_obs))
+            divergence = self.expert_divergence(batch, distribution, trainee_distribution)
+            objective = objective - self.expert_divergence_coef * divergence
+            accepted_divergence = divergence.item()
         kl_div = kl_divergence(distribution, old_distribution).mean()
 
         objective_grad = flat_grad(objective, params, retain_graph=True)
@@ -652,10 +662,13 @@ class A2D(OnPolicyAlgorithm):
                 candidate_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
                 candidate = -candidate_loss + ent_coef * distribution.entropy().mean()
                 if self.expert_divergence_coef > 0:
-                    candidate = candidate - self.expert_divergence_coef * self.expert_divergence(batch, distribution)
+                    divergence = self.expert_divergence(batch, distribution, trainee_distribution)
+                    candidate = candidate - self.expert_divergence_coef * divergence
                 step_kl = kl_divergence(distribution, old_distribution).mean().item()
                 if step_kl < self.trust_region_kl and candidate.item() > objective.item():
                     success, new_objective = True, candidate.item()
+                    if self.expert_divergence_coef > 0:
+                        accepted_divergence = divergence.item()
                     break
                 coefficient *= self.line_search_shrinking_factor
             if not success:
@@ -680,6 +693,8 @@ class A2D(OnPolicyAlgorithm):
         self.logger.record("train/policy_objective", new_objective)
         self.logger.record("train/kl_divergence_loss", step_kl)
         self.logger.record("train/is_line_search_success", float(success))
+        if self.expert_divergence_coef > 0:
+            self.logger.record("train/expert_divergence", accepted_divergence)
         self.logger.record("train/entropy_loss", -entropy.item())
         self.logger.record("train/expert_value_loss", np.mean(value_losses))
 
