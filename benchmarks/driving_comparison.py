@@ -38,10 +38,11 @@ import argparse
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Callable
 
 import numpy as np
+from cloning import clone_into_policy
+from jobs import run_jobs
 
 METHODS = ("a2d", "a2d_pretrained", "ail", "rl_mdp", "rl_image")
 LABELS = {
@@ -99,9 +100,7 @@ def clone_privileged_driver(env_id: str, seed: int, episodes: int = 200, epsilon
     :return: the policy and its training accuracy (share of labels it ranks first, discrete actions only)
     """
     import gymnasium as gym
-    import torch as th
     from a2d_envs.driving import PrivilegedDriver
-    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
 
     env = gym.make(env_id, observation_keys=("state",))
     driver = PrivilegedDriver(env)
@@ -119,21 +118,7 @@ def clone_privileged_driver(env_id: str, seed: int, episodes: int = 200, epsilon
             obs, _, terminated, truncated, _ = env.step(action)
             if terminated or truncated:
                 break
-    th.manual_seed(seed)
-    policy = MultiInputActorCriticPolicy(env.observation_space, env.action_space, lambda _: 1e-3)
-    state_tensor = th.as_tensor(np.array(states), dtype=th.float32)
-    label_tensor = th.as_tensor(np.array(labels))
-    optimizer = th.optim.Adam(policy.parameters(), lr=1e-3)
-    for _ in range(epochs):
-        for batch in th.randperm(len(states)).split(256):
-            _, log_prob, _ = policy.evaluate_actions({"state": state_tensor[batch]}, label_tensor[batch])
-            loss = -log_prob.mean()
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-    with th.no_grad():
-        predicted = policy.get_distribution({"state": state_tensor}).mode()
-        accuracy = float((predicted == label_tensor).float().mean()) if label_tensor.ndim == 1 else float("nan")
+    policy, accuracy = clone_into_policy(env.observation_space, env.action_space, states, labels, seed, epochs, 256)
     return policy, accuracy, len(states)
 
 
@@ -343,13 +328,7 @@ def main() -> None:
         )
 
     jobs = [(args.env, method, seed, budget, method_overrides(method, overrides), args.eval_episodes) for method, seed in todo]
-    if args.workers == 1:
-        for job in jobs:
-            record(run_one(*job))
-    else:
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
-            for future in [pool.submit(run_one, *job) for job in jobs]:
-                record(future.result())
+    run_jobs(run_one, jobs, args.workers, record)
 
 
 if __name__ == "__main__":

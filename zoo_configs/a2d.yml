@@ -48,12 +48,14 @@ a2d_envs/TigerDoor3-v0:
 # The occluded-pedestrian scenario (highway-env; `pip install -e ".[driving]"`): the expert reads the privileged
 # `state` (the child's position included), the trainee the 48x48 occluded `image`, in which the child is a 4x4-px
 # square once in sight: 4-px patches for the small CNN. 1024 interactions per iteration as 8 envs x 128 steps
-# (episodes last at most 90 steps).
+# (episodes last at most 90 steps). expert_divergence_coef as for the gridworlds: an expert that knows whether a
+# child is there could otherwise learn to speed past the truck when there is none, which the trainee cannot copy.
 a2d_envs/OccludedPedestrianDiscrete-v0: &driving
   n_timesteps: !!float 1e5
   policy: MultiInputPolicy
   expert_keys: [state]
   trainee_keys: [image]
+  expert_divergence_coef: 1.0
   n_envs: 8
   n_steps: 128
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4)))"
