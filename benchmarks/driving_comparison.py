@@ -52,7 +52,6 @@ LABELS = {
     "rl_mdp": "RL (MDP, state)",
     "rl_image": "RL (image)",
 }
-SHARED = {"learning_rate": 3e-4, "batch_size": 64, "n_epochs": 10, "gamma": 0.995, "gae_lambda": 0.9, "ent_coef": 0.01}
 EVAL_SEED = 10_000
 # Rows written before the methods read their rl-zoo entries (A2D's and PPO's constructor defaults, one env)
 LEGACY_SETUP = "constructor defaults, 1 env x 1024 steps, NatureCNN"
