@@ -120,7 +120,7 @@ def test_expert_divergence_is_the_mean_kl():
 def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(expert_update):
     """With the advantages zeroed and no entropy bonus, only the divergence term moves the expert's actor."""
 
-    def divergence_after_refine(coef: float) -> float:
+    def divergence_after_refine(coef: float) -> tuple[float, float]:
         model = A2D(
             "MultiInputPolicy",
             tiger_door(),

@@ -156,6 +156,7 @@ def test_every_yaml_entry_builds(algo, env_id):
         assert list(model.expert.observation_space.spaces) == ["state"]
         assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
         assert model.use_q == (env_id == "a2d_envs/TigerDoor1-v0")
+        assert model.expert_divergence_coef == 1.0  # keeps the expert where the trainee can follow it
     elif algo == "asym_ppo":
         assert model.actor_keys == ("image",) and model.critic_keys == ("state",)
         assert isinstance(model.policy.pi_features_extractor, SmallCNNCombinedExtractor)
@@ -166,7 +167,9 @@ def test_every_yaml_entry_builds(algo, env_id):
 
 def test_every_env_has_an_entry_for_every_algorithm():
     for algo in ("a2d", "ppo", "asym_ppo"):
-        assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS) | set(a2d_envs.DRIVING_IDS)
+        assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS) | set(
+            a2d_envs.DRIVING_IDS
+        )
 
 
 def test_normalization_never_touches_images():
