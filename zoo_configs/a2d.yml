@@ -16,9 +16,11 @@
 # - expert_divergence_coef 1.0 (the divergence F in the expert's loss, not in the paper's update): without it the
 #   expert learns to exploit the hidden ice in Frozen Lake and the trainee's average of it walks onto the ice
 #   (compact trainee, 200k, 3 seeds: final 3.83 / 2.47 / -10.9, optimum 4; lambda 0.5 and use_q did not help).
-#   With it, compact trainee, 200k, 3 seeds: Frozen Lake 4.00 / 4.00 / 4.00, Tiger Door 2.00 / 2.00 / (see the
-#   README, "Measured so far"). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's Q function,
-#   which the paper finds necessary there.
+#   With it (harness, these entries, 200k, 3 seeds, final stochastic trainee over 2000 episodes): Frozen Lake
+#   4.00 / 4.00 / 4.00 (compact) and 4.00 / 3.99 / 4.00 (image); Tiger Door 2.00 / 2.00 / 1.91 (compact) and
+#   2.00 / 2.00 / 1.94 (image), first at 1.7 or more after 82k-102k interactions, so the Tiger Door entry's 100k is
+#   at the edge (README, "Measured so far"). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's
+#   Q function, which the paper finds necessary there (on Frozen Lake use_q stalled at blind crossing, -29).
 
 a2d_envs/FrozenLake-v0: &gridworld
   n_timesteps: !!float 2e5
