@@ -19,8 +19,9 @@
 #   With it (harness, these entries, 200k, 3 seeds, final stochastic trainee over 2000 episodes): Frozen Lake
 #   4.00 / 4.00 / 4.00 (compact) and 4.00 / 3.99 / 4.00 (image); Tiger Door 2.00 / 2.00 / 1.91 (compact) and
 #   2.00 / 2.00 / 1.94 (image), first at 1.7 or more after 82k-102k interactions, so the Tiger Door entry's 100k is
-#   at the edge (README, "Measured so far"). Tiger Door 1-3 are not measured yet; Tiger Door 1 uses the trainee's
-#   Q function, which the paper finds necessary there (on Frozen Lake use_q stalled at blind crossing, -29).
+#   at the edge (README, "Measured so far"). Tiger Door 1-3, compact trainee, 200k, one seed: Tiger Door 2 14.00 and
+#   Tiger Door 3 12.00 (their POMDP optima); Tiger Door 1, with the trainee's Q function as the paper advises, -44.1
+#   (optimum 16): this entry does NOT solve it yet (on Frozen Lake use_q also stalled, at blind crossing, -29).
 
 a2d_envs/FrozenLake-v0: &gridworld
   n_timesteps: !!float 2e5
