@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 from cloning import clone_into_policy
-from jobs import run_jobs
+from jobs import read_rows, run_jobs
 
 TARGETS = {"TigerDoor": (-40.0, 5.5), "FrozenLake": (-20.0, 10.0)}
 
@@ -137,10 +137,7 @@ def main() -> None:
     parser.add_argument("--out", default="benchmarks/results/ail_failure.jsonl")
     args = parser.parse_args()
 
-    rows = []
-    if os.path.exists(args.out):
-        with open(args.out) as file:
-            rows = [json.loads(line) for line in file if line.strip()]
+    rows = read_rows(args.out)
     done = {(row["env"], row["trainee_key"], row["seed"], row["budget"]) for row in rows}
     jobs = [
         (env, key, seed, args.budget, args.eval_episodes)

@@ -42,7 +42,7 @@ from typing import Any, Callable
 
 import numpy as np
 from cloning import clone_into_policy
-from jobs import run_jobs
+from jobs import read_rows, run_jobs
 
 METHODS = ("a2d", "a2d_pretrained", "ail", "rl_mdp", "rl_image")
 LABELS = {
@@ -292,10 +292,7 @@ def main() -> None:
     parser.add_argument("--plot", default="docs/results/driving_comparison.png")
     args = parser.parse_args()
 
-    rows = []
-    if os.path.exists(args.out):
-        with open(args.out) as file:
-            rows = [json.loads(line) for line in file if line.strip()]
+    rows = read_rows(args.out)
     if args.summary:
         if not rows:
             raise SystemExit(f"No results in {args.out} yet")

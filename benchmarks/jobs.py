@@ -20,3 +20,14 @@ def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, reco
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for future in [pool.submit(run, *job) for job in jobs]:
             record(future.result())
+
+
+def read_rows(path: str) -> list[dict]:
+    """The runs recorded so far in a JSON-lines results file (none if it does not exist yet)."""
+    import json
+    import os
+
+    if not os.path.exists(path):
+        return []
+    with open(path) as file:
+        return [json.loads(line) for line in file if line.strip()]
