@@ -2,18 +2,36 @@
 
 Each (env, trainee view, seed) run trains ``A2D`` with its defaults and then evaluates the stochastic trainee and
 expert over ``--eval-episodes`` episodes. Results go to a JSON-lines file, one line per run; finished runs are
-skipped, so the script can be stopped and resumed (``--workers`` runs in parallel processes).
+skipped, so the script can be stopped and resumed (``--workers`` runs in parallel processes). A run is identified
+by its settings, A2D's defaults of the arguments in ``CHANGED_DEFAULTS`` included, so that rows written under
+earlier defaults are not taken for runs of today's.
 
     python benchmarks/learning.py --envs TigerDoor FrozenLake --trainee-keys compact --seeds 0 1 2 --budget 200000
 """
 
 import argparse
+import inspect
 import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 TARGETS = {"TigerDoor": 1.7, "FrozenLake": 3.7}
+#: A2D arguments whose defaults have changed; rows without "settings" were written under ``EARLIER_DEFAULTS``
+CHANGED_DEFAULTS = ("expert_update", "expert_divergence_coef")
+EARLIER_DEFAULTS = {"expert_update": "ppo", "expert_divergence_coef": 0.0}
+
+
+def settings_of(extra: dict) -> dict:
+    """The run's settings: today's defaults of ``CHANGED_DEFAULTS``, updated with the extra A2D arguments."""
+    from sb3_a2d import A2D
+
+    parameters = inspect.signature(A2D.__init__).parameters
+    return {**{name: parameters[name].default for name in CHANGED_DEFAULTS}, **extra}
+
+
+def settings_key(row: dict) -> str:
+    return json.dumps(row.get("settings", {**EARLIER_DEFAULTS, **row["extra"]}), sort_keys=True)
 
 
 def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int, extra: dict) -> dict:
@@ -47,6 +65,7 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
         "seed": seed,
         "budget": budget,
         "extra": extra,
+        "settings": settings_of(extra),
         "trainee_return": float(trainee_return),
         "trainee_deterministic_return": float(trainee_det),
         "expert_return": float(expert_return),
@@ -73,11 +92,9 @@ def main() -> None:
         with open(args.out) as file:
             for line in file:
                 row = json.loads(line)
-                done.add(
-                    (row["env"], row["trainee_key"], row["seed"], row["budget"], json.dumps(row["extra"], sort_keys=True))
-                )
+                done.add((row["env"], row["trainee_key"], row["seed"], row["budget"], settings_key(row)))
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    extra_key = json.dumps(args.extra, sort_keys=True)
+    extra_key = json.dumps(settings_of(args.extra), sort_keys=True)
     todo = [
         (env, key, seed)
         for env in args.envs

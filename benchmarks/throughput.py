@@ -35,6 +35,9 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=1)
     parser.add_argument("--extractor", choices=sorted(EXTRACTORS), default="nature", help="the trainee's CNN")
     parser.add_argument("--threads", type=int, default=th.get_num_threads())
+    parser.add_argument(
+        "--expert-update", choices=["ppo", "trpo"], default="ppo", help="A2D's expert update (ppo: like for like with PPO)"
+    )
     args = parser.parse_args()
     th.set_num_threads(args.threads)
 
@@ -49,6 +52,7 @@ def main() -> None:
         "MultiInputPolicy",
         make_env(("state", "image")),
         trainee_keys=("image",),
+        expert_update=args.expert_update,
         policy_kwargs=dict(trainee_kwargs=extractor),
         **common,
     )
@@ -57,7 +61,7 @@ def main() -> None:
     a2d_speed = steps_per_second(a2d, args.steps)
     print(
         f"Tiger Door (image, {args.extractor} CNN, {args.n_envs} envs x {args.n_steps} steps), {args.steps} env steps "
-        f"after one warm-up iteration, {args.threads} torch threads"
+        f"after one warm-up iteration, {args.threads} torch threads, A2D's expert update {args.expert_update}"
     )
     print(f"SB3 PPO : {ppo_speed:8.1f} env-steps/s")
     print(f"A2D     : {a2d_speed:8.1f} env-steps/s")

@@ -148,7 +148,16 @@ def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(expert_update):
 def test_ppo_at_beta_one_is_ppo():
     """With beta = 1 the importance weights are exactly 1 and the expert's loss is PPO's clipped surrogate,
     also away from theta_old (where clipping is active)."""
-    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, advantage_std_floor=0.0, seed=0, **COMPACT)
+    model = A2D(
+        "MultiInputPolicy",
+        tiger_door(),
+        expert_update="ppo",
+        beta=1.0,
+        beta_decay=1.0,
+        advantage_std_floor=0.0,
+        seed=0,
+        **COMPACT,
+    )
     sharpen(model.expert)
     fresh_rollout(model)
     np.testing.assert_allclose(model.rollout_buffer.log_probs, model.rollout_buffer.expert_log_probs)
@@ -421,6 +430,9 @@ def test_learn(expert_update, action_type, use_q):
         n_steps=32,
         batch_size=32,
         n_epochs=2,
+        # Without the divergence term every network must move; with it a TRPO step that gains less than F costs is
+        # rightly rejected by the line search on these two tiny iterations (an untrained Q gives ~0 advantages)
+        expert_divergence_coef=0.0,
         seed=0,
     )
     before = [p.detach().clone() for p in model.policy.parameters()]

@@ -155,8 +155,10 @@ def test_every_yaml_entry_builds(algo, env_id):
         assert list(model.trainee.observation_space.spaces) == ["image"]
         assert list(model.expert.observation_space.spaces) == ["state"]
         assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
-        assert model.use_q == (env_id == "a2d_envs/TigerDoor1-v0")
+        assert not model.use_q  # with the divergence term Tiger Door 1 needs no Q function (measured)
         assert model.expert_divergence_coef == 1.0  # keeps the expert where the trainee can follow it
+        # TRPO for the gridworlds, PPO for driving: the updates the entries were measured with
+        assert model.expert_update == ("ppo" if "OccludedPedestrian" in env_id else "trpo")
     elif algo == "asym_ppo":
         assert model.actor_keys == ("image",) and model.critic_keys == ("state",)
         assert isinstance(model.policy.pi_features_extractor, SmallCNNCombinedExtractor)

@@ -71,7 +71,8 @@ class A2D(OnPolicyAlgorithm):
     3. :meth:`project_trainee`: minimise KL(pi_theta(.|s) || pi_psi(.|b)) over D (the AIL step).
 
     Then beta is multiplied by ``beta_decay`` (and set to 0 below 1e-3).
-    ``A2D(..., beta=1.0, beta_decay=1.0)`` is plain PPO/TRPO of the expert in the MDP (the paper's RL (MDP)).
+    ``A2D(..., beta=1.0, beta_decay=1.0, expert_divergence_coef=0.0)`` is plain TRPO/PPO of the expert in the MDP
+    (the paper's RL (MDP)); with the default ``expert_divergence_coef`` the expert is also pulled to the trainee.
     ``A2D(..., train_expert=False, expert=...)`` is the AIL baseline: asymmetric DAgger with a frozen expert,
     beta = 1 for the first iteration and 0 after.
 
@@ -83,8 +84,9 @@ class A2D(OnPolicyAlgorithm):
     :param expert_keys: Observation keys the expert reads (privileged information allowed)
     :param trainee_keys: Observation keys the trainee reads (what is available at deployment)
     :param privileged_keys: Keys the trainee must never read; defaults to the expert keys
-    :param expert_update: ``"ppo"`` (clipped surrogate, ``n_epochs`` x minibatches) or ``"trpo"`` (one natural
-        gradient step in a KL trust region of ``trust_region_kl``, with the value functions fitted by minibatches)
+    :param expert_update: ``"trpo"`` (default, the paper's choice for the gridworlds: one natural-gradient step in
+        a KL trust region of ``trust_region_kl``, with the value functions fitted by minibatches) or ``"ppo"``
+        (clipped surrogate, ``n_epochs`` x minibatches; the paper's choice for driving)
     :param beta: Initial mixing coefficient: the probability that the expert acts at each step; or a callable
         ``iteration -> beta`` (iteration counted from 0)
     :param beta_decay: beta is multiplied by this after every iteration (ignored for a callable ``beta``)
@@ -108,10 +110,11 @@ class A2D(OnPolicyAlgorithm):
         returns are nearly constant, normalizing by a tiny std blows noise up into full-size policy steps
     :param max_importance_weight: If set, truncate the importance weights pi_theta_old / pi_beta at this value
     :param expert_divergence_coef: Weight of the divergence F = KL(pi_theta(.|s) || pi_psi(.|b)) on the rollout in
-        the expert's loss (0, the paper's update, by default). GAE advantages carry what the expert knows of the
-        hidden state (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the
-        trainee cannot represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the
-        expert knows it holds). This term keeps the expert where the trainee can follow it
+        the expert's loss; 0 is the paper's update. GAE advantages carry what the expert knows of the hidden state
+        (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the trainee cannot
+        represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the expert knows it
+        holds). This term keeps the expert where the trainee can follow it. The default, 5.0, is the value with
+        which the other defaults solved both gridworlds on every seed measured (README, "Measured so far")
     :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
         or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
         a sharp policy at the end: the stochastic trainee is what gets evaluated)
@@ -149,7 +152,7 @@ class A2D(OnPolicyAlgorithm):
         expert_keys: Sequence[str] = ("state",),
         trainee_keys: Sequence[str] = ("image",),
         privileged_keys: Optional[Sequence[str]] = None,
-        expert_update: str = "ppo",
+        expert_update: str = "trpo",
         beta: Union[float, Callable[[int], float]] = 1.0,
         beta_decay: float = 0.8,
         train_expert: bool = True,
@@ -169,7 +172,7 @@ class A2D(OnPolicyAlgorithm):
         normalize_advantage: bool = True,
         advantage_std_floor: float = 1.0,
         max_importance_weight: Optional[float] = 10.0,
-        expert_divergence_coef: float = 0.0,
+        expert_divergence_coef: float = 5.0,
         ent_coef: Union[float, str, Schedule] = 0.01,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
