@@ -116,6 +116,26 @@ def test_expert_divergence_is_the_mean_kl():
     assert any(param.grad is not None and param.grad.abs().max() > 0 for param in actor_parameters(model.expert))
 
 
+def test_ppo_update_reads_the_trainee_once_per_iteration():
+    """The PPO expert update takes the trainee's distribution from one pass over the rollout, found by ``indices``:
+    the same distribution as a pass over each minibatch, but held fixed through the update."""
+    env = make_vec_env(tiger_door, n_envs=2, seed=0)
+    model = A2D("MultiInputPolicy", env, expert_update="ppo", beta=0.0, seed=0, **COMPACT)
+    sharpen(model.trainee)
+    fresh_rollout(model)
+    latents = model._trainee_latents_on_rollout(chunk_size=48)  # several chunks, the last one partial
+    assert len(latents) == model.n_steps * model.n_envs
+    flat = model.rollout_buffer.flat_observations(("compact",))["compact"]
+    batches = list(model.rollout_buffer.get(batch_size=32))
+    assert sorted(th.cat([batch.indices for batch in batches]).tolist()) == list(range(len(latents)))
+    for batch in batches:
+        th.testing.assert_close(flat[batch.indices], batch.observations["compact"])
+        with th.no_grad():
+            direct = model.trainee.get_distribution(model.policy.trainee_observation(batch.observations))
+            stored = model.trainee._get_action_dist_from_latent(latents[batch.indices])
+            th.testing.assert_close(stored.distribution.probs, direct.distribution.probs)
+
+
 @pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
 def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(expert_update):
     """With the advantages zeroed and no entropy bonus, only the divergence term moves the expert's actor."""

@@ -572,10 +572,25 @@ class A2D(OnPolicyAlgorithm):
             return batch.actions.long().flatten()
         return batch.actions
 
+    def _trainee_latents_on_rollout(self, chunk_size: int = 1024) -> th.Tensor:
+        """The trainee's actor latent on every rollout sample (by ``indices``), held fixed through the expert update."""
+        observations = self.rollout_buffer.flat_observations(self.trainee_keys)
+        n_samples = len(next(iter(observations.values())))
+        with th.no_grad():
+            chunks = [
+                latent_and_value(
+                    self.trainee, {key: value[start : start + chunk_size] for key, value in observations.items()}
+                )[0]
+                for start in range(0, n_samples, chunk_size)
+            ]
+        return th.cat(chunks)
+
     def _refine_expert_ppo(self) -> None:
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         ent_coef = self._current_ent_coef()
         policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls, divergences = [], [], [], [], [], []
+        # One trainee pass per iteration instead of one per minibatch and epoch
+        trainee_latents = self._trainee_latents_on_rollout() if self.expert_divergence_coef > 0 else None
         for epoch in range(self.n_epochs):
             stop = False
             for batch in self.rollout_buffer.get(self.batch_size):
@@ -586,8 +601,12 @@ class A2D(OnPolicyAlgorithm):
                 policy_loss, ratio = self.expert_policy_loss(batch, log_prob)
                 value_loss = F.mse_loss(batch.returns, values.flatten())
                 entropy_loss = -th.mean(entropy) if entropy is not None else th.mean(log_prob)
-                if self.expert_divergence_coef > 0:
-                    divergence = self.expert_divergence(batch, distribution)
+                if trainee_latents is not None:
+                    with th.no_grad():
+                        trainee_distribution = copy.copy(
+                            self.trainee._get_action_dist_from_latent(trainee_latents[batch.indices])
+                        )
+                    divergence = self.expert_divergence(batch, distribution, trainee_distribution)
                     policy_loss = policy_loss + self.expert_divergence_coef * divergence
                     divergences.append(divergence.item())
                 with th.no_grad():

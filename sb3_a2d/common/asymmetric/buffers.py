@@ -80,7 +80,21 @@ class A2DRolloutBuffer(DictRolloutBuffer):
             trainee_log_prob=self.to_torch(self.trainee_log_probs[batch_inds].flatten()),
             expert_values=self.to_torch(self.expert_values[batch_inds].flatten()),
             trainee_values=self.to_torch(self.trainee_values[batch_inds].flatten()),
+            indices=th.as_tensor(batch_inds, device=self.device),
         )
+
+    def flat_observations(self, keys: tuple[str, ...]) -> TensorDict:
+        """The observations of ``keys``, every sample in the order that the samples' ``indices`` refer to.
+
+        :param keys: Observation keys
+        :return: one tensor per key, of length ``buffer_size * n_envs``
+        """
+        return {
+            key: self.to_torch(
+                self.observations[key] if self.generator_ready else self.swap_and_flatten(self.observations[key])
+            )
+            for key in keys
+        }
 
 
 class ImitationBuffer:

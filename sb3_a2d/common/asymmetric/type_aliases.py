@@ -21,3 +21,5 @@ class A2DRolloutBufferSamples(NamedTuple):
     trainee_log_prob: th.Tensor
     expert_values: th.Tensor
     trainee_values: th.Tensor
+    #: Positions of the samples in the flattened buffer (those of :meth:`A2DRolloutBuffer.flat_observations`)
+    indices: th.Tensor
