@@ -20,9 +20,9 @@
 #   4.00 / 4.00 / 4.00 (compact) and 4.00 / 3.99 / 4.00 (image); Tiger Door 2.00 / 2.00 / 1.91 (compact) and
 #   2.00 / 2.00 / 1.94 (image), first at 1.7 or more after 82k-102k interactions, so the Tiger Door entry's 100k is
 #   at the edge (README, "Measured so far"). Tiger Door 1-3, compact trainee, 200k: Tiger Door 2 14.00 and Tiger
-#   Door 3 12.00 (their POMDP optima, one seed); Tiger Door 1 16.00 / 16.00 / 16.00 (three seeds; optimum 16). Unlike the paper's
-#   update, this one needs no Q function on Tiger Door 1: with use_q (the paper's advice) it stayed blind, -44.1,
-#   unless gae_lambda 0.5 and ent_coef 0.02 (the paper's settings for its Q experiments; 16.00 on one seed).
+#   Door 3 12.00 (their POMDP optima, one seed); Tiger Door 1 16.00 / 16.00 / 16.00 (three seeds; optimum 16).
+#   Unlike the paper's update, this one needs no Q function on Tiger Door 1: with use_q (the paper's advice) it
+#   stayed blind, -44.1, unless gae_lambda 0.5 and ent_coef 0.02 (the paper's Q settings; 16.00 on one seed).
 
 a2d_envs/FrozenLake-v0: &gridworld
   n_timesteps: !!float 2e5
