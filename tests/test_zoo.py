@@ -194,6 +194,7 @@ def test_sampler_and_converter_agree_and_build():
         "beta_decay": 0.7,
         "one_minus_gae_lambda": 0.05,
         "ent_coef": 0.003,
+        "expert_divergence_coef": 2.0,
         "learning_rate": 1e-3,
         "imitation_learning_rate": 5e-4,
         "imitation_epochs": 3,
@@ -207,6 +208,7 @@ def test_sampler_and_converter_agree_and_build():
     assert sampled["n_steps"] == 256 and sampled["imitation_buffer_size"] == 2048
     model = A2D(env=TIGER_DOOR, **{**load_hyperparameters("a2d", TIGER_DOOR), **sampled})
     assert (model.n_steps, model.imitation_buffer.buffer_size, model.beta_decay) == (256, 2048, 0.7)
+    assert model.expert_divergence_coef == 2.0
     assert model.gae_lambda == pytest.approx(0.95)
 
 
@@ -319,8 +321,8 @@ def test_optimize_two_trials(tmp_path, monkeypatch):
     assert len(trials) == 2
     for trial in trials:
         assert set(trial.params) == {
-            "beta_decay", "one_minus_gae_lambda", "ent_coef", "learning_rate", "imitation_learning_rate",
-            "imitation_epochs", "imitation_buffer_size_pow", "n_steps_pow",
+            "beta_decay", "one_minus_gae_lambda", "ent_coef", "expert_divergence_coef", "learning_rate",
+            "imitation_learning_rate", "imitation_epochs", "imitation_buffer_size_pow", "n_steps_pow",
         }  # fmt: skip
         assert -20.0 <= trial.value <= 18.0
         assert trial.user_attrs["n_steps"] == 2 ** trial.params["n_steps_pow"]

@@ -26,8 +26,8 @@ def convert_a2d_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
 
 
 def sample_a2d_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """Sample A2D hyperparameters: beta's decay, GAE lambda, the entropy bonus, both learning rates, the imitation
-    epochs and buffer size, and ``n_steps``.
+    """Sample A2D hyperparameters: beta's decay, GAE lambda, the entropy bonus, the weight of the divergence term,
+    both learning rates, the imitation epochs and buffer size, and ``n_steps``.
 
     The ranges bracket the paper's gridworld settings (beta x 0.8 per iteration, lambda 0.9-0.95, 2 imitation
     epochs over a FIFO of 5000 observations, 2000 steps per iteration). ``n_steps`` is per env and a power of two,
@@ -43,6 +43,8 @@ def sample_a2d_params(trial: optuna.Trial, n_actions: int, n_envs: int, addition
         "beta_decay": trial.suggest_float("beta_decay", 0.5, 0.95),
         "one_minus_gae_lambda": trial.suggest_float("one_minus_gae_lambda", 0.01, 0.5, log=True),
         "ent_coef": trial.suggest_float("ent_coef", 1e-4, 0.05, log=True),
+        # The divergence term's weight: 1.0 in the zoo entries, 5.0 by default (0, the paper's update, is excluded)
+        "expert_divergence_coef": trial.suggest_float("expert_divergence_coef", 0.1, 10.0, log=True),
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
         "imitation_learning_rate": trial.suggest_float("imitation_learning_rate", 1e-4, 3e-3, log=True),
         "imitation_epochs": trial.suggest_int("imitation_epochs", 1, 8),
