@@ -90,9 +90,9 @@ def plot_env(env: str, runs: dict[tuple[str, str], list[dict]], out: Path) -> Pa
     best = optima(env)
     shift = best["mdp"] + 1.0  # the paper's normalisation: the MDP optimum at -1
     fig, (reward_ax, divergence_ax) = plt.subplots(1, 2, figsize=(12, 4.2))
-    for index, ((run_env, folder), method_runs) in enumerate(sorted(runs.items(), key=lambda item: item[0][1])):
-        if run_env != env:
-            continue
+    env_runs = sorted((folder, method_runs) for (run_env, folder), method_runs in runs.items() if run_env == env)
+    # One colour per method of this env (indexing all envs' runs made methods of one env share colours)
+    for index, (folder, method_runs) in enumerate(env_runs):
         color = f"C{index % 10}"
         x, median, low, high = curves(method_runs, "trainee_return")
         reward_ax.plot(
