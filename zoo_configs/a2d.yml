@@ -19,8 +19,8 @@
 #   With it (harness, these entries, 200k, 3 seeds, final stochastic trainee over 2000 episodes): Frozen Lake
 #   4.00 / 4.00 / 4.00 (compact) and 4.00 / 3.99 / 4.00 (image); Tiger Door 2.00 / 2.00 / 1.91 (compact) and
 #   2.00 / 2.00 / 1.94 (image), first at 1.7 or more after 82k-102k interactions, so the Tiger Door entry's 100k is
-#   at the edge (README, "Measured so far"). Tiger Door 1-3, compact trainee, 200k: Tiger Door 2 14.00 and Tiger
-#   Door 3 12.00 (their POMDP optima, one seed); Tiger Door 1 16.00 / 16.00 / 16.00 (three seeds; optimum 16).
+#   at the edge (README, "Measured so far"). Tiger Door 1-3, compact trainee, 200k, three seeds each, all at their
+#   POMDP optima: Tiger Door 1 16.00 x 3, Tiger Door 2 14.00 x 3, Tiger Door 3 12.00 x 3.
 #   Unlike the paper's update, this one needs no Q function on Tiger Door 1: with use_q (the paper's advice) it
 #   stayed blind, -44.1, unless gae_lambda 0.5 and ent_coef 0.02 (the paper's Q settings; 16.00 on one seed).
 
