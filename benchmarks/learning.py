@@ -14,7 +14,8 @@ import inspect
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+
+from jobs import read_rows, run_jobs
 
 TARGETS = {"TigerDoor": 1.7, "FrozenLake": 3.7}
 #: A2D arguments whose defaults have changed; rows without "settings" were written under ``EARLIER_DEFAULTS``
@@ -87,12 +88,7 @@ def main() -> None:
     parser.add_argument("--out", default="benchmarks/results/learning.jsonl")
     args = parser.parse_args()
 
-    done = set()
-    if os.path.exists(args.out):
-        with open(args.out) as file:
-            for line in file:
-                row = json.loads(line)
-                done.add((row["env"], row["trainee_key"], row["seed"], row["budget"], settings_key(row)))
+    done = {(row["env"], row["trainee_key"], row["seed"], row["budget"], settings_key(row)) for row in read_rows(args.out)}
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     extra_key = json.dumps(settings_of(args.extra), sort_keys=True)
     todo = [
@@ -103,23 +99,22 @@ def main() -> None:
         if (env, key, seed, args.budget, extra_key) not in done
     ]
     print(f"{len(todo)} runs to do, {len(done)} already in {args.out}")
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        futures = [
-            pool.submit(run_one, env, key, seed, args.budget, args.eval_episodes, args.extra) for env, key, seed in todo
-        ]
-        for future in futures:
-            row = future.result()
-            with open(args.out, "a") as file:
-                file.write(json.dumps(row) + "\n")
-            target = TARGETS[row["env"]]
-            verdict = "ok" if row["trainee_return"] >= target else "BELOW TARGET"
-            print(
-                f"{row['env']:<10} {row['trainee_key']:<8} seed {row['seed']}: trainee {row['trainee_return']:7.2f} "
-                f"(target >= {target}, {verdict}), deterministic {row['trainee_deterministic_return']:7.2f}, "
-                f"expert {row['expert_return']:7.2f}, F {row['divergence']:.4f}, "
-                f"{row['steps_per_second']:.0f} steps/s",
-                flush=True,
-            )
+
+    def record(row: dict) -> None:
+        with open(args.out, "a") as file:
+            file.write(json.dumps(row) + "\n")
+        target = TARGETS[row["env"]]
+        verdict = "ok" if row["trainee_return"] >= target else "BELOW TARGET"
+        print(
+            f"{row['env']:<10} {row['trainee_key']:<8} seed {row['seed']}: trainee {row['trainee_return']:7.2f} "
+            f"(target >= {target}, {verdict}), deterministic {row['trainee_deterministic_return']:7.2f}, "
+            f"expert {row['expert_return']:7.2f}, F {row['divergence']:.4f}, "
+            f"{row['steps_per_second']:.0f} steps/s",
+            flush=True,
+        )
+
+    jobs = [(env, key, seed, args.budget, args.eval_episodes, args.extra) for env, key, seed in todo]
+    run_jobs(run_one, jobs, args.workers, record)
 
 
 if __name__ == "__main__":

@@ -55,6 +55,11 @@ def latent_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[th.Ten
     return latent_pi, policy.value_net(latent_vf).flatten()
 
 
+def actor_latent(policy: ActorCriticPolicy, obs: PyTorchObs) -> th.Tensor:
+    """The actor's latent of ``policy``, as ``ActorCriticPolicy.get_distribution`` computes it (no critic pass)."""
+    return policy.mlp_extractor.forward_actor(BasePolicy.extract_features(policy, obs, policy.pi_features_extractor))
+
+
 class A2D(OnPolicyAlgorithm):
     """Adaptive Asymmetric DAgger (A2D), paper Algorithm 1.
 
@@ -578,9 +583,7 @@ class A2D(OnPolicyAlgorithm):
         n_samples = len(next(iter(observations.values())))
         with th.no_grad():
             chunks = [
-                latent_and_value(
-                    self.trainee, {key: value[start : start + chunk_size] for key, value in observations.items()}
-                )[0]
+                actor_latent(self.trainee, {key: value[start : start + chunk_size] for key, value in observations.items()})
                 for start in range(0, n_samples, chunk_size)
             ]
         return th.cat(chunks)
