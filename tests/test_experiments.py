@@ -9,6 +9,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main
+from sb3_a2d.experiments.plots import paper_claim
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
 
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
@@ -59,6 +60,20 @@ def test_harness_runs_resumes_and_plots(tmp_path, capsys):
     table = (docs / "gridworld.md").read_text()
     for label in ("RL (MDP)", "AIL, n_epochs=2", "A2D (Compact), n_epochs=2"):
         assert f"| TigerDoor | {label} |" in table
+
+
+@pytest.mark.parametrize(
+    "env, folder, claim",
+    [
+        ("TigerDoor2", "a2d_compact@gae_lambda=1.0@expert_divergence_coef=0.0", "fails (λ = 1)"),
+        ("TigerDoor2", "a2d_compact@gae_lambda=0.25", "converges (λ < 1)"),
+        ("TigerDoor2", "a2d_compact", "POMDP optimum (14)"),
+        ("TigerDoor1", "a2d_compact@expert_divergence_coef=0.0", "fails (≈ −42) without use_q"),
+        ("TigerDoor", "ail", "-54 (imitates the average expert)"),
+    ],
+)
+def test_table_states_the_papers_claim(env, folder, claim):
+    assert paper_claim(env, folder) == claim
 
 
 @pytest.mark.parametrize(

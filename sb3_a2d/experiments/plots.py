@@ -35,6 +35,8 @@ PAPER = {
 }
 #: Tiger Door 1 without the trainee's Q function: the paper's failure case
 PAPER_OVERRIDES = {("TigerDoor1", "a2d_compact"): "fails (≈ −42) without use_q"}
+#: The appendix's GAE lambda sweep on Tiger Door 2 (its Fig. 8): lambda = 1 fails, lower lambda converges
+PAPER_LAMBDA_SWEEP = {1.0: "fails (λ = 1)", None: "converges (λ < 1)"}
 #: A run has reached its optimum when its stochastic return is within this of it (the issue's 3.7 / 1.7)
 TOLERANCE = 0.3
 
@@ -61,6 +63,20 @@ def read_runs(results: Path) -> dict[tuple[str, str], list[dict]]:
 
 def method_of(folder: str) -> str:
     return folder.split("@")[0]
+
+
+def overrides_of(folder: str) -> dict[str, str]:
+    """The ``--set`` overrides a run folder's name records (``method@key=value@...``)."""
+    return dict(part.split("=", 1) for part in folder.split("@")[1:])
+
+
+def paper_claim(env: str, folder: str) -> str:
+    """What the paper reports for the runs of ``folder`` on ``env`` (its text, or the appendix's sweep)."""
+    method, overrides = method_of(folder), overrides_of(folder)
+    if env == "TigerDoor2" and "gae_lambda" in overrides:
+        gae_lambda = float(overrides["gae_lambda"])
+        return PAPER_LAMBDA_SWEEP.get(gae_lambda, PAPER_LAMBDA_SWEEP[None])
+    return PAPER_OVERRIDES.get((env, method), PAPER.get(method, "—")).format(**optima(env))
 
 
 def label_of(folder: str) -> str:
@@ -153,7 +169,7 @@ def table(runs: dict[tuple[str, str], list[dict]]) -> str:
         finals = [run["result"]["final_trainee_return"] for run in finished]
         reached = [first_reaching(run, target) for run in finished]
         reached_at = [value for value in reached if value is not None]
-        paper = PAPER_OVERRIDES.get((env, method), PAPER.get(method, "—")).format(**best)
+        paper = paper_claim(env, folder)
         seconds = [run["result"]["wall_clock_s"] for run in finished]
         lines.append(
             f"| {env} | {label_of(folder)} | {quartiles(finals)} | {', '.join(f'{value:.2f}' for value in finals) or '—'} "
