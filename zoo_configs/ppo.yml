@@ -3,7 +3,11 @@
 # RL (image): PPO on the trainee's deployable view alone. The env is asked for that key only (env_kwargs), since
 # SB3's MultiInputPolicy reads every key it is given. Other views from the command line (they replace env_kwargs
 # as a whole): --env-kwargs observation_keys:"['state']" is RL (MDP), observation_keys:"['compact']" RL (compact).
-# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 steps per iteration as 8 envs x 256 steps); they are not tuned for PPO.
+# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 steps per iteration as 8 envs x 256 steps), except
+# for minibatches of 256 and a learning rate decayed linearly from 3e-4: with A2D's minibatches of 64 and a constant
+# rate, RL (MDP) fell from the MDP optimum and back again through 400k (Tiger Door: 5.9 at 41k, -7.7 at 328k;
+# Frozen Lake: 6.5 at the end). Measured, RL (MDP), one seed each, 400k: Tiger Door at its optimum (6.0) from
+# 123k on, Frozen Lake 8.4 at 123k and 9.2-9.5 from 205k on (optimum 10.67).
 #
 # SB3's PPO does not resolve class names given as strings: get_class_by_name (rl-zoo's own helper, available where
 # rl-zoo evaluates policy_kwargs strings) imports the features extractor class.
@@ -15,7 +19,8 @@ a2d_envs/TigerDoor-v0: &gridworld
     observation_keys: [image]
   n_envs: 8
   n_steps: 256
-  batch_size: 64
+  batch_size: 256
+  learning_rate: lin_3e-4
   gamma: 0.995
   gae_lambda: 0.9
   ent_coef: 0.01
@@ -34,11 +39,14 @@ a2d_envs/TigerDoor3-v0:
   <<: *gridworld
 
 # The occluded-pedestrian scenario: RL (image), and RL (MDP) with --env-kwargs observation_keys:"['state']";
-# A2D's rollout shape (8 envs x 128 steps) and 4-px patches for the 48x48 image.
+# A2D's rollout shape (8 envs x 128 steps), its minibatches of 64 and constant learning rate (the values the
+# driving comparison was measured with), and 4-px patches for the 48x48 image.
 a2d_envs/OccludedPedestrianDiscrete-v0: &driving
   <<: *gridworld
   n_timesteps: !!float 1e5
   n_steps: 128
+  batch_size: 64
+  learning_rate: !!float 3e-4
   policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4))"
 
 a2d_envs/OccludedPedestrian-v0:

@@ -97,7 +97,7 @@ class RunSpec:
     eval_interactions: int = 2000
     eval_episodes: int = 500
     final_eval_episodes: int = 2000
-    expert_budget: int = 80_000
+    expert_budget: int = 122_880
     pretrain_samples: int = 10_000
     pretrain_epochs: int = 100
 
@@ -430,7 +430,9 @@ def run_parser() -> argparse.ArgumentParser:
     parser.add_argument("--eval-interactions", type=int, default=2000, help="per evaluation (the paper: 2000)")
     parser.add_argument("--eval-episodes", type=int, default=500, help="at most, per evaluation")
     parser.add_argument("--final-eval-episodes", type=int, default=2000)
-    parser.add_argument("--expert-budget", type=int, default=80_000, help="RL (MDP) interactions AIL/Pre-Enc start from")
+    parser.add_argument(
+        "--expert-budget", type=int, default=122_880, help="RL (MDP) interactions AIL/Pre-Enc start from (60 iterations)"
+    )
     parser.add_argument("--pretrain-samples", type=int, default=10_000, help="Pre-Enc's expert interactions")
     parser.add_argument("--pretrain-epochs", type=int, default=100)
     return parser
