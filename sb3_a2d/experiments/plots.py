@@ -35,8 +35,6 @@ PAPER = {
 }
 #: Tiger Door 1 without the trainee's Q function: the paper's failure case
 PAPER_OVERRIDES = {("TigerDoor1", "a2d_compact"): "fails (≈ −42) without use_q"}
-#: The appendix's GAE lambda sweep on Tiger Door 2 (its Fig. 8): lambda = 1 fails, lower lambda converges
-PAPER_LAMBDA_SWEEP = {1.0: "fails (λ = 1)", None: "converges (λ < 1)"}
 #: A run has reached its optimum when its stochastic return is within this of it (the issue's 3.7 / 1.7)
 TOLERANCE = 0.3
 
@@ -74,8 +72,8 @@ def paper_claim(env: str, folder: str) -> str:
     """What the paper reports for the runs of ``folder`` on ``env`` (its text, or the appendix's sweep)."""
     method, overrides = method_of(folder), overrides_of(folder)
     if env == "TigerDoor2" and "gae_lambda" in overrides:
-        gae_lambda = float(overrides["gae_lambda"])
-        return PAPER_LAMBDA_SWEEP.get(gae_lambda, PAPER_LAMBDA_SWEEP[None])
+        # The appendix's GAE lambda sweep: lambda = 1 fails, lower lambda converges
+        return "fails (λ = 1)" if float(overrides["gae_lambda"]) == 1.0 else "converges (λ < 1)"
     return PAPER_OVERRIDES.get((env, method), PAPER.get(method, "—")).format(**optima(env))
 
 
