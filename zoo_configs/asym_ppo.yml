@@ -3,8 +3,10 @@
 #
 # The actor reads the deployable `image`, the value function the privileged `state`; the env is asked for those
 # two keys. Each part has its own features extractor (the small CNN for the image, flattening for the state).
-# The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 interactions per iteration as 8 envs x 256 steps);
-# they are not tuned.
+# The settings are ppo.yml's (gamma 0.995, lambda 0.9, 2048 interactions per iteration as 8 envs x 256 steps,
+# minibatches of 256, a learning rate decayed linearly from 3e-4), so that RL (Asym) differs from RL (Image) in its
+# value function alone; they are not tuned for it. (The entry had minibatches of 64 and a constant rate before,
+# with which RL (MDP) had been unstable; they also made RL (Asym) the slowest run of the main figure.)
 
 a2d_envs/TigerDoor-v0: &gridworld
   n_timesteps: !!float 2e5
@@ -15,7 +17,8 @@ a2d_envs/TigerDoor-v0: &gridworld
   critic_keys: [state]
   n_envs: 8
   n_steps: 256
-  batch_size: 64
+  batch_size: 256
+  learning_rate: lin_3e-4
   gamma: 0.995
   gae_lambda: 0.9
   ent_coef: 0.01
