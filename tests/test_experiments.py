@@ -9,7 +9,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main
-from sb3_a2d.experiments.plots import paper_claim
+from sb3_a2d.experiments.plots import paper_claim, read_runs
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
 
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
@@ -60,6 +60,14 @@ def test_harness_runs_resumes_and_plots(tmp_path, capsys):
     table = (docs / "gridworld.md").read_text()
     for label in ("RL (MDP)", "AIL, n_epochs=2", "A2D (Compact), n_epochs=2"):
         assert f"| TigerDoor | {label} |" in table
+
+    # A run in progress (no result.json yet) would cut its method's curves short: drawn only on request
+    in_progress = out / "TigerDoor" / "rl_mdp" / "seed_1"
+    in_progress.mkdir()
+    header, first_row = (runs["rl_mdp"] / "progress.csv").read_text().splitlines()[:2]
+    (in_progress / "progress.csv").write_text(f"{header}\n{first_row}\n")
+    assert [len(method_runs) for method_runs in read_runs(out).values()] == [1, 1, 1]
+    assert len(read_runs(out, unfinished=True)[("TigerDoor", "rl_mdp")]) == 2
 
 
 @pytest.mark.parametrize(

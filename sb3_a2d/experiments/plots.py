@@ -44,8 +44,13 @@ def optima(env: str) -> dict[str, float]:
     return {"mdp": unwrapped.mdp_optimum, "pomdp": unwrapped.pomdp_optimum, "blind": unwrapped.blind_imitation_return}
 
 
-def read_runs(results: Path) -> dict[tuple[str, str], list[dict]]:
-    """``(env, method folder) -> [run, ...]`` with each run's progress rows and result (if finished)."""
+def read_runs(results: Path, unfinished: bool = False) -> dict[tuple[str, str], list[dict]]:
+    """``(env, method folder) -> [run, ...]`` with each run's progress rows and result (``None`` if unfinished).
+
+    :param results: The harness's ``--out`` folder
+    :param unfinished: Whether to include runs still in progress (they have no ``result.json``); a method's curve
+        ends where its shortest run does, so by default they are left out
+    """
     runs: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for progress in sorted(results.glob("*/*/seed_*/progress.csv")):
         seed_folder = progress.parent
@@ -54,7 +59,7 @@ def read_runs(results: Path) -> dict[tuple[str, str], list[dict]]:
             rows = [{key: float(value) for key, value in row.items()} for row in csv.DictReader(file)]
         result_file = seed_folder / "result.json"
         result = json.loads(result_file.read_text()) if result_file.is_file() else None
-        if rows:
+        if rows and (result is not None or unfinished):
             runs[(env, method_folder)].append({"seed": seed_folder.name, "rows": rows, "result": result})
     return runs
 
@@ -182,10 +187,14 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m sb3_a2d.experiments.gridworld plot", description=__doc__)
     parser.add_argument("--results", type=Path, default=Path("results/gridworld"))
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument(
+        "--unfinished", action="store_true", help="also draw runs still in progress (each curve ends with its shortest run)"
+    )
     args = parser.parse_args(argv)
-    runs = read_runs(args.results)
+    runs = read_runs(args.results, unfinished=args.unfinished)
     if not runs:
-        raise SystemExit(f"No runs under {args.results}: expected <env>/<method>/seed_<n>/progress.csv files")
+        hint = "" if args.unfinished else " (finished runs have a result.json; --unfinished draws runs in progress)"
+        raise SystemExit(f"No runs under {args.results}: expected <env>/<method>/seed_<n>/progress.csv files{hint}")
     envs = sorted({env for env, _ in runs})
     figures = [plot_env(env, runs, args.out) for env in envs]
     total = sum(run["result"]["wall_clock_s"] for method_runs in runs.values() for run in method_runs if run["result"])
