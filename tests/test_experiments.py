@@ -8,7 +8,7 @@ import pytest
 import torch as th
 from gymnasium import spaces
 
-from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main
+from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main, plan_runs, run_parser
 from sb3_a2d.experiments.plots import paper_claim, read_runs
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
 
@@ -97,6 +97,18 @@ def test_table_states_the_papers_claim(env, folder, claim):
 def test_bad_command_line(argv, message):
     with pytest.raises(SystemExit, match=message):
         main(argv)
+
+
+def test_runs_are_planned_seed_by_seed_with_the_expert_first():
+    # Runs are handed out in this order, so a command cut short leaves whole seeds finished
+    args = run_parser().parse_args(["--env", "TigerDoor", "FrozenLake", "--methods", "ail,rl_image", "--seeds", "2"])
+    planned = [(spec.seed, spec.method, spec.env) for spec in plan_runs(args)]
+    assert planned == [
+        (seed, method, env)
+        for seed in (0, 1)
+        for method in ("rl_mdp", "ail", "rl_image")
+        for env in ("TigerDoor", "FrozenLake")
+    ]
 
 
 def test_pretrained_encoder_regresses_state_and_stays_frozen(tmp_path):

@@ -362,14 +362,19 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
     )
     return [
         RunSpec(env, method, seed, overrides=overrides if method != "rl_mdp" else (), **settings)
-        for env in args.env
-        for method in methods
+        # Seed outermost: a command cut short leaves whole seeds finished, not every seed half done
         for seed in range(args.first_seed, args.first_seed + args.seeds)
+        for method in methods
+        for env in args.env
     ]
 
 
 def run_all(specs: list[RunSpec], workers: int) -> float:
-    """Run every unfinished spec (RL (MDP) first, as others may need its expert); returns the wall-clock seconds."""
+    """Run every unfinished spec, in the given order, on ``workers`` processes; returns the wall-clock seconds.
+
+    A run is handed to a process only when one is free, so the order holds: a run that waits for its RL (MDP)
+    expert goes ahead of every later run once that expert is saved, instead of behind runs already queued.
+    """
     todo = [spec for spec in specs if not spec.finished]
     skipped = len(specs) - len(todo)
     if skipped:
@@ -387,7 +392,8 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
         failures: list[str] = []
         while pending or waiting:
             # A run that needs an expert starts as soon as the RL (MDP) run of its env and seed has saved it
-            for spec in [spec for spec in waiting if not METHODS[spec.method].needs_expert or spec.has_expert]:
+            ready = [spec for spec in waiting if not METHODS[spec.method].needs_expert or spec.has_expert]
+            for spec in ready[: workers - len(pending)]:
                 waiting.remove(spec)
                 pending[pool.submit(run, spec, progress)] = spec
             if not pending:
