@@ -2,11 +2,13 @@
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
+from stable_baselines3 import PPO
 
 from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main, plan_runs, run_parser
 from sb3_a2d.experiments.plots import paper_claim, read_runs
@@ -53,6 +55,26 @@ def test_harness_runs_resumes_and_plots(tmp_path, capsys):
     main(["--env", "TigerDoor", "--methods", "a2d_compact,ail", "--out", str(out), *TINY])
     assert "Skipping 3 finished run(s)" in capsys.readouterr().out
     assert stamps == {name: (folder / "result.json").stat().st_mtime_ns for name, folder in runs.items()}
+
+    # A clone has the results but not the model files: a finished RL (MDP) run whose expert an unfinished AIL run
+    # needs is rerun up to its expert, which comes out the same, and its results are left as they were
+    expert_files = ("expert.zip", "expert.json")
+    expert = PPO.load(runs["rl_mdp"] / "expert.zip").policy.state_dict()
+    kept = {name: (runs["rl_mdp"] / name).read_bytes() for name in ("progress.csv", "result.json")}
+    for name in expert_files:
+        (runs["rl_mdp"] / name).unlink()
+    shutil.rmtree(runs["ail@n_epochs=2"])
+    main(["--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY])
+    assert "Remaking the expert of 1 finished RL (MDP) run(s)" in capsys.readouterr().out
+    assert kept == {name: (runs["rl_mdp"] / name).read_bytes() for name in kept}
+    remade = PPO.load(runs["rl_mdp"] / "expert.zip").policy.state_dict()
+    assert all(th.equal(expert[name], remade[name]) for name in expert)
+    assert json.loads((runs["rl_mdp"] / "expert.json").read_text())["interactions"] == expert_interactions
+    assert (runs["ail@n_epochs=2"] / "result.json").is_file()
+
+    # Finished runs made with other settings are not mixed into this command's runs
+    with pytest.raises(SystemExit, match="was run with other settings \\(eval_freq 1024 there, 2048 asked\\)"):
+        main(["--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY, "--eval-freq", "2048"])
 
     docs = tmp_path / "docs"
     main(["plot", "--results", str(out), "--out", str(docs)])

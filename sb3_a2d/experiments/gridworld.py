@@ -14,11 +14,13 @@ import argparse
 import csv
 import json
 import multiprocessing
+import os
 import queue
 import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -121,9 +123,37 @@ class RunSpec:
 
     @property
     def finished(self) -> bool:
-        # An RL (MDP) run is only done once its expert is on disk too (model files are not committed with results)
-        expert_missing = self.method == "rl_mdp" and not (self.folder / "expert.zip").is_file()
-        return (self.folder / "result.json").is_file() and not expert_missing
+        return (self.folder / "result.json").is_file()
+
+    def settings(self) -> dict[str, Any]:
+        """The settings this run's numbers depend on (RL (MDP)'s expert budget only matters to it, AIL and Pre-Enc)."""
+        names = ["budget", "overrides", "eval_freq", "eval_interactions", "eval_episodes", "final_eval_episodes"]
+        if self.method in ("rl_mdp", "ail", "pre_enc"):
+            names.append("expert_budget")
+        if self.method == "pre_enc":
+            names += ["pretrain_samples", "pretrain_epochs"]
+        # Through JSON, as result.json stores them (tuples become lists)
+        return json.loads(json.dumps({name: getattr(self, name) for name in names}))
+
+    def check_recorded_settings(self) -> None:
+        """Refuse to count a finished run made with other settings than this command's as one of its runs."""
+        with open(self.folder / "result.json") as file:
+            recorded = json.load(file)["spec"]
+        differing = {
+            name: (recorded.get(name), value) for name, value in self.settings().items() if recorded.get(name) != value
+        }
+        if differing:
+            listed = ", ".join(f"{name} {old!r} there, {new!r} asked" for name, (old, new) in differing.items())
+            raise SystemExit(
+                f"{self.folder} was run with other settings ({listed}): pass the same settings, choose another --out, "
+                "or delete that folder to rerun it"
+            )
+
+    def remove_stale_expert(self) -> None:
+        """Remove the expert an interrupted earlier attempt at this RL (MDP) run left (perhaps under other settings),
+        so that no run starts from it while this attempt makes a new one."""
+        for name in ("expert.json", "expert.zip"):
+            (self.folder / name).unlink(missing_ok=True)
 
 
 PROGRESS_COLUMNS = (
@@ -148,14 +178,20 @@ class GridworldEvalCallback(BaseCallback):
     :param eval_env: Evaluation VecEnv with the method's keys
     :param offset: Interactions spent before this run started (the expert's, for AIL and Pre-Enc)
     :param progress: Queue receiving ``(run folder, new interactions)`` for the command's progress bar
+    :param expert_only: Stop once the expert is saved and write no ``progress.csv`` (the run's results are kept).
+        The evaluations still run, as they draw from the same random streams as training: the expert is then
+        the one the full run saved.
     """
 
-    def __init__(self, spec: RunSpec, eval_env: VecEnv, offset: int, progress: Optional[Any] = None) -> None:
+    def __init__(
+        self, spec: RunSpec, eval_env: VecEnv, offset: int, progress: Optional[Any] = None, expert_only: bool = False
+    ) -> None:
         super().__init__()
         self.spec = spec
         self.eval_env = eval_env
         self.offset = offset
         self.progress = progress
+        self.expert_only = expert_only
         self.next_eval = 0
         self.reported = 0
         self.start = time.perf_counter()
@@ -164,11 +200,12 @@ class GridworldEvalCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         self.spec.folder.mkdir(parents=True, exist_ok=True)
-        with open(self.spec.folder / "progress.csv", "w", newline="") as file:
-            csv.writer(file).writerow(PROGRESS_COLUMNS)
+        if not self.expert_only:
+            with open(self.spec.folder / "progress.csv", "w", newline="") as file:
+                csv.writer(file).writerow(PROGRESS_COLUMNS)
 
     def _on_step(self) -> bool:
-        return True
+        return not (self.expert_only and self.expert_saved)
 
     def _on_rollout_start(self) -> None:
         # Here the policy has been updated on every interaction counted so far (at rollout end it has not)
@@ -186,13 +223,19 @@ class GridworldEvalCallback(BaseCallback):
 
     def _on_training_end(self) -> None:
         self._save_expert_if_due()
-        self.evaluate()
+        if not self.expert_only:
+            self.evaluate()
 
     def _save_expert_if_due(self) -> None:
         if self.expert_due and not self.expert_saved:
-            self.model.save(self.spec.folder / "expert")
-            with open(self.spec.folder / "expert.json", "w") as file:
+            # Written under temporary names and renamed, zip first: a run that waits for the expert starts once
+            # expert.json exists, and then finds both files whole
+            folder = self.spec.folder
+            self.model.save(folder / "expert.partial.zip")
+            os.replace(folder / "expert.partial.zip", folder / "expert.zip")
+            with open(folder / "expert.partial.json", "w") as file:
                 json.dump({"interactions": self.num_timesteps}, file)
+            os.replace(folder / "expert.partial.json", folder / "expert.json")
             self.expert_saved = True
 
     def evaluate(self) -> dict[str, float]:
@@ -203,8 +246,9 @@ class GridworldEvalCallback(BaseCallback):
             own_interactions=self.num_timesteps,
             wall_clock_s=round(time.perf_counter() - self.start, 2),
         )
-        with open(self.spec.folder / "progress.csv", "a", newline="") as file:
-            csv.writer(file).writerow([row[column] for column in PROGRESS_COLUMNS])
+        if not self.expert_only:
+            with open(self.spec.folder / "progress.csv", "a", newline="") as file:
+                csv.writer(file).writerow([row[column] for column in PROGRESS_COLUMNS])
         self.next_eval = self.num_timesteps + self.spec.eval_freq
         return row
 
@@ -297,14 +341,23 @@ def pretrain_encoder(spec: RunSpec, config: Any, env: VecEnv) -> tuple[Path, int
     return path, spec.pretrain_samples
 
 
-def run(spec: RunSpec, progress: Optional[Any] = None) -> dict[str, Any]:
-    """Train and evaluate one run; write ``progress.csv`` and ``result.json``. Returns the result."""
+def run(spec: RunSpec, progress: Optional[Any] = None, expert_only: bool = False) -> dict[str, Any]:
+    """Train and evaluate one run; write ``progress.csv`` and ``result.json``. Returns the result.
+
+    With ``expert_only`` (RL (MDP) runs), train only until the expert is saved, and leave the run's results as
+    they are: this remakes the expert of a finished run whose model files are gone (they are not committed).
+    """
     th.set_num_threads(1)
     start = time.perf_counter()
     model, eval_env, offset = build_model(spec)
     budget = spec.budget or load_zoo_config(METHODS[spec.method].algo, ENVS[spec.env]).n_timesteps
-    callback = GridworldEvalCallback(spec, eval_env, offset, progress)
+    callback = GridworldEvalCallback(spec, eval_env, offset, progress, expert_only=expert_only)
+    # The full budget even when only the expert is wanted: the learning-rate schedule depends on it
     model.learn(budget, callback=callback)
+    if expert_only:
+        if progress is not None:
+            progress.put((str(spec.folder), budget - callback.reported))  # the bar counted this run's full budget
+        return {"expert_interactions": model.num_timesteps}
     final = evaluate_model(model, eval_env, spec, spec.final_eval_episodes, None)
     result = {
         **{f"final_{key}": value for key, value in final.items()},
@@ -314,8 +367,10 @@ def run(spec: RunSpec, progress: Optional[Any] = None) -> dict[str, Any]:
         "wall_clock_s": round(time.perf_counter() - start, 1),
         "spec": asdict(spec),
     }
-    with open(spec.folder / "result.json", "w") as file:
+    # A run counts as finished once result.json exists: it must never be seen half written
+    with open(spec.folder / "result.partial.json", "w") as file:
         json.dump(result, file, indent=1)
+    os.replace(spec.folder / "result.partial.json", spec.folder / "result.json")
     if progress is not None:
         progress.put((str(spec.folder), model.num_timesteps - callback.reported))
     return result
@@ -374,11 +429,21 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
 
     A run is handed to a process only when one is free, so the order holds: a run that waits for its RL (MDP)
     expert goes ahead of every later run once that expert is saved, instead of behind runs already queued.
+    Finished runs are skipped once their recorded settings are checked against these; a finished RL (MDP) run
+    whose expert files are gone is rerun up to its expert (its results kept) if an unfinished run needs it.
     """
-    todo = [spec for spec in specs if not spec.finished]
+    for spec in specs:
+        if spec.finished:
+            spec.check_recorded_settings()
+    wanted = {spec.expert_folder for spec in specs if METHODS[spec.method].needs_expert and not spec.finished}
+    remake = [spec for spec in specs if spec.method == "rl_mdp" and spec.finished and spec.folder in wanted]
+    remake = [spec for spec in remake if not spec.has_expert]
+    todo = [spec for spec in specs if not spec.finished or spec in remake]
     skipped = len(specs) - len(todo)
     if skipped:
         print(f"Skipping {skipped} finished run(s)")
+    if remake:
+        print(f"Remaking the expert of {len(remake)} finished RL (MDP) run(s) (model files are not kept with results)")
     start = time.perf_counter()
     if not todo:
         return 0.0
@@ -392,10 +457,24 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
         failures: list[str] = []
         while pending or waiting:
             # A run that needs an expert starts as soon as the RL (MDP) run of its env and seed has saved it
-            ready = [spec for spec in waiting if not METHODS[spec.method].needs_expert or spec.has_expert]
+            # (in this command, if that run is one of it: what an earlier attempt left is removed when it starts)
+            experts_to_come = {spec.folder for spec in waiting if spec.method == "rl_mdp"}
+            ready = [
+                spec
+                for spec in waiting
+                if not METHODS[spec.method].needs_expert or (spec.has_expert and spec.expert_folder not in experts_to_come)
+            ]
             for spec in ready[: workers - len(pending)]:
                 waiting.remove(spec)
-                pending[pool.submit(run, spec, progress)] = spec
+                if spec.method == "rl_mdp":
+                    spec.remove_stale_expert()
+                try:
+                    pending[pool.submit(run, spec, progress, spec in remake)] = spec
+                except BrokenProcessPool as error:
+                    # A process died (out of memory, a signal): the pool takes no more runs
+                    failures += [f"{other.folder}: not started, {error}" for other in [spec, *waiting]]
+                    waiting.clear()
+                    break
             if not pending:
                 failures += [f"{spec.folder}: no RL (MDP) expert at {spec.expert_folder}" for spec in waiting]
                 break
