@@ -10,7 +10,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3 import PPO
 
-from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, main, plan_runs, run_parser
+from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, RunSpec, locked, main, plan_runs, run, run_parser
 from sb3_a2d.experiments.plots import paper_claim, read_runs
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
 
@@ -119,6 +119,14 @@ def test_table_states_the_papers_claim(env, folder, claim):
 def test_bad_command_line(argv, message):
     with pytest.raises(SystemExit, match=message):
         main(argv)
+
+
+def test_a_run_held_by_another_process_is_not_run_twice(tmp_path):
+    spec = RunSpec("TigerDoor", "rl_mdp", 0, budget=2048, out=str(tmp_path))
+    with locked(spec.folder):
+        with pytest.raises(RuntimeError, match="is being run by another process"):
+            run(spec)
+    assert not (spec.folder / "progress.csv").exists()
 
 
 def test_runs_are_planned_seed_by_seed_with_the_expert_first():

@@ -18,9 +18,10 @@ import os
 import queue
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Optional
@@ -40,6 +41,11 @@ from sb3_a2d import A2D
 from sb3_a2d.experiments.evaluation import evaluate_returns
 from sb3_a2d.experiments.pre_enc import collect_expert_data, pretrain_state_encoder
 from sb3_a2d.zoo import load_zoo_config, register_zoo_algorithms
+
+try:
+    import fcntl
+except ImportError:  # Windows
+    fcntl = None
 
 #: Gridworld short names (``--env``) and their Gymnasium ids
 ENVS = {name: f"a2d_envs/{name}-v0" for name in ("FrozenLake", "TigerDoor", "TigerDoor1", "TigerDoor2", "TigerDoor3")}
@@ -341,12 +347,33 @@ def pretrain_encoder(spec: RunSpec, config: Any, env: VecEnv) -> tuple[Path, int
     return path, spec.pretrain_samples
 
 
+@contextmanager
+def locked(folder: Path) -> Iterator[None]:
+    """Hold ``folder``'s lock (released by the OS if the process dies); fail at once if another process holds it."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / ".lock", "w") as file:
+        if fcntl is not None:  # POSIX only: elsewhere runs are not locked
+            try:
+                fcntl.flock(file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError as error:
+                raise RuntimeError(
+                    f"{folder} is being run by another process (another command on the same --out): "
+                    "wait for it, or give this command other seeds, methods or --out"
+                ) from error
+        yield
+
+
 def run(spec: RunSpec, progress: Optional[Any] = None, expert_only: bool = False) -> dict[str, Any]:
     """Train and evaluate one run; write ``progress.csv`` and ``result.json``. Returns the result.
 
     With ``expert_only`` (RL (MDP) runs), train only until the expert is saved, and leave the run's results as
     they are: this remakes the expert of a finished run whose model files are gone (they are not committed).
     """
+    with locked(spec.folder):
+        return train_and_evaluate(spec, progress, expert_only)
+
+
+def train_and_evaluate(spec: RunSpec, progress: Optional[Any], expert_only: bool) -> dict[str, Any]:
     th.set_num_threads(1)
     start = time.perf_counter()
     model, eval_env, offset = build_model(spec)

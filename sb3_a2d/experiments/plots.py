@@ -159,9 +159,9 @@ def quartiles(values: Sequence[float]) -> str:
 
 def table(runs: dict[tuple[str, str], list[dict]]) -> str:
     lines = [
-        "| env | method | final return, median [25 %, 75 %] | per seed | paper | reached optimum − 0.3 | "
-        "interactions to reach it (median) | wall-clock per run (median) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| env | method | final return, median [25 %, 75 %] | per seed | paper | final return ≥ optimum − 0.3 | "
+        "reached it at some evaluation | interactions to first reach it (median) | wall-clock per run (median) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for (env, folder), method_runs in sorted(runs.items()):
         best = optima(env)
@@ -176,7 +176,8 @@ def table(runs: dict[tuple[str, str], list[dict]]) -> str:
         seconds = [run["result"]["wall_clock_s"] for run in finished]
         lines.append(
             f"| {env} | {label_of(folder)} | {quartiles(finals)} | {', '.join(f'{value:.2f}' for value in finals) or '—'} "
-            f"| {paper} | {len(reached_at)}/{len(finished)} (≥ {target:g}) "
+            f"| {paper} | {sum(final >= target for final in finals)}/{len(finished)} (≥ {target:g}) "
+            f"| {len(reached_at)}/{len(finished)} "
             f"| {f'{np.median(reached_at):,.0f}' if reached_at else '—'} "
             f"| {f'{np.median(seconds):.0f} s' if seconds else '—'} |"
         )
