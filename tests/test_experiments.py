@@ -113,6 +113,11 @@ def test_table_states_the_papers_claim(env, folder, claim):
         (["--methods", "a2d,rl_mdp"], "Unknown method \\['a2d'\\]"),
         (["--set", "gae_lambda"], "--set expects key=value"),
         (["--methods", "rl_mdp", "--budget", "1000"], "below --expert-budget"),
+        (
+            ["--methods", "rl_image,a2d_compact", "--set", "expert_divergence_coef=5"],
+            "argument their algorithm does not have \\(expert_divergence_coef to rl_image\\).*--methods a2d_compact",
+        ),
+        (["--methods", "a2d_compact", "--set", "n_envs=4", "beta_dcay=0.5"], "beta_dcay to a2d_compact.*check the name"),
         (["plot", "--results", "/nonexistent"], "No runs under /nonexistent"),
     ],
 )

@@ -12,6 +12,7 @@ entries ``python -m sb3_a2d.train`` uses); ``--set key=value`` overrides them (a
 
 import argparse
 import csv
+import inspect
 import json
 import multiprocessing
 import os
@@ -414,6 +415,47 @@ def parse_overrides(pairs: Sequence[str]) -> tuple[tuple[str, Any], ...]:
     return tuple(overrides)
 
 
+def constructor_arguments(algo: type) -> set[str]:
+    """The keyword arguments ``algo(...)`` accepts, following ``**kwargs`` up its base classes."""
+    names: set[str] = set()
+    for cls in algo.__mro__:
+        if "__init__" not in vars(cls):
+            continue
+        parameters = inspect.signature(cls.__init__).parameters.values()
+        names |= {parameter.name for parameter in parameters if parameter.kind is parameter.POSITIONAL_OR_KEYWORD}
+        names |= {parameter.name for parameter in parameters if parameter.kind is parameter.KEYWORD_ONLY}
+        if not any(parameter.kind is parameter.VAR_KEYWORD for parameter in parameters):
+            break
+    return names - {"self"}
+
+
+def check_overrides(overrides: tuple[tuple[str, Any], ...], methods: Sequence[str], envs: Sequence[str]) -> None:
+    """Fail before any run starts if a ``--set`` key is not an argument of some method's algorithm (rl-zoo's own
+    entry keys, such as ``n_envs`` or ``normalize``, are taken by every method)."""
+    if not overrides:
+        return
+    register_zoo_algorithms()
+    refused: dict[str, list[str]] = {}
+    for method in methods:
+        if method == "rl_mdp":  # --set does not apply to it
+            continue
+        algo = METHODS[method].algo
+        config = load_zoo_config(algo, ENVS[envs[0]], hyperparams=dict(overrides))
+        for key in dict(overrides):
+            if key in config.hyperparams and key not in constructor_arguments(rl_zoo3.ALGOS[algo]):
+                refused.setdefault(key, []).append(method)
+    if refused:
+        listed = "; ".join(f"{key} to {', '.join(refusing)}" for key, refusing in refused.items())
+        refusing_any = {method for refusing in refused.values() for method in refusing}
+        takers = [method for method in methods if method != "rl_mdp" and method not in refusing_any]
+        fix = (
+            f"leave those methods out of this command (e.g. --methods {','.join(takers)}) and run them in one without it"
+            if takers
+            else "no method asked for takes it: check the name against the algorithm's arguments"
+        )
+        raise SystemExit(f"--set gives an argument their algorithm does not have ({listed}): {fix}")
+
+
 def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
     """The requested runs, with the RL (MDP) runs that AIL / Pre-Enc start from added where needed."""
     unknown_envs = [env for env in args.env if env not in ENVS]
@@ -431,6 +473,7 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
     if args.budget is not None and args.budget < args.expert_budget and "rl_mdp" in methods:
         raise SystemExit(f"--budget {args.budget} is below --expert-budget {args.expert_budget}: RL (MDP) would not reach it")
     overrides = parse_overrides(args.set)
+    check_overrides(overrides, methods, args.env)
     settings = dict(
         budget=args.budget,
         out=str(args.out),
