@@ -82,6 +82,8 @@ def test_harness_runs_resumes_and_plots(tmp_path, capsys):
     table = (docs / "gridworld.md").read_text()
     for label in ("RL (MDP)", "AIL, n_epochs=2", "A2D (Compact), n_epochs=2"):
         assert f"| TigerDoor | {label} |" in table
+    seconds = sum(json.loads((folder / "result.json").read_text())["wall_clock_s"] for folder in runs.values())
+    assert f"one process per run): 0: {seconds / 60:.1f} min (3 runs)." in table
 
     # A run in progress (no result.json yet) would cut its method's curves short: drawn only on request
     in_progress = out / "TigerDoor" / "rl_mdp" / "seed_1"

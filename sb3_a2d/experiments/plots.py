@@ -184,6 +184,20 @@ def table(runs: dict[tuple[str, str], list[dict]]) -> str:
     return "\n".join(lines)
 
 
+def per_seed_time(runs: dict[tuple[str, str], list[dict]]) -> str:
+    """The process time of each seed (its runs' wall-clock summed), over the methods and envs it has runs of."""
+    seconds: dict[str, list[float]] = defaultdict(list)
+    for method_runs in runs.values():
+        for run in method_runs:
+            if run["result"] is not None:
+                seconds[run["seed"]].append(run["result"]["wall_clock_s"])
+    listed = ", ".join(
+        f"{seed.removeprefix('seed_')}: {sum(values) / 60:.1f} min ({len(values)} runs)"
+        for seed, values in sorted(seconds.items(), key=lambda item: int(item[0].removeprefix("seed_")))
+    )
+    return f"Process time per seed (its finished runs' wall-clock summed; one process per run): {listed}."
+
+
 def main(argv: Optional[Sequence[str]] = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m sb3_a2d.experiments.gridworld plot", description=__doc__)
     parser.add_argument("--results", type=Path, default=Path("results/gridworld"))
@@ -209,6 +223,8 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         table(runs),
         "",
         f"Sum of the runs' wall-clock: {total / 60:.1f} min (runs in parallel overlap; the command prints its own total).",
+        "",
+        per_seed_time(runs),
         "",
         *[f"![{figure.stem}]({figure.name})" for figure in figures],
         "",
