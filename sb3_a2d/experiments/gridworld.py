@@ -375,6 +375,7 @@ def run(spec: RunSpec, progress: Optional[Any] = None, expert_only: bool = False
 
 
 def train_and_evaluate(spec: RunSpec, progress: Optional[Any], expert_only: bool) -> dict[str, Any]:
+    """:func:`run`'s work, once the run's folder is locked."""
     th.set_num_threads(1)
     start = time.perf_counter()
     model, eval_env, offset = build_model(spec)
