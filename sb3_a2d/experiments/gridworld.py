@@ -376,6 +376,8 @@ def run(spec: RunSpec, progress: Optional[Any] = None, expert_only: bool = False
 
 def train_and_evaluate(spec: RunSpec, progress: Optional[Any], expert_only: bool) -> dict[str, Any]:
     """:func:`run`'s work, once the run's folder is locked."""
+    if spec.method == "rl_mdp":
+        spec.remove_stale_expert()
     th.set_num_threads(1)
     start = time.perf_counter()
     model, eval_env, offset = build_model(spec)
@@ -526,19 +528,29 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
         pending: dict[Any, RunSpec] = {}
         waiting = list(todo)
         failures: list[str] = []
+        # RL (MDP) runs of this command, from when they were handed out: an expert file older than that is what an
+        # earlier attempt left (the run removes it once it holds its folder's lock), not this run's
+        experts_since: dict[Path, float] = {}
+
+        def expert_ready(spec: RunSpec) -> bool:
+            """Whether the RL (MDP) expert ``spec`` starts from is saved, by this command where it runs that run."""
+            if not spec.has_expert or any(other.folder == spec.expert_folder for other in waiting):
+                return False
+            since = experts_since.get(spec.expert_folder)
+            if since is None:
+                return True
+            try:
+                saved = (spec.expert_folder / "expert.json").stat().st_mtime
+            except FileNotFoundError:  # its run removed a stale one between the two looks
+                return False
+            return saved >= since
+
         while pending or waiting:
-            # A run that needs an expert starts as soon as the RL (MDP) run of its env and seed has saved it
-            # (in this command, if that run is one of it: what an earlier attempt left is removed when it starts)
-            experts_to_come = {spec.folder for spec in waiting if spec.method == "rl_mdp"}
-            ready = [
-                spec
-                for spec in waiting
-                if not METHODS[spec.method].needs_expert or (spec.has_expert and spec.expert_folder not in experts_to_come)
-            ]
+            ready = [spec for spec in waiting if not METHODS[spec.method].needs_expert or expert_ready(spec)]
             for spec in ready[: workers - len(pending)]:
                 waiting.remove(spec)
                 if spec.method == "rl_mdp":
-                    spec.remove_stale_expert()
+                    experts_since[spec.folder] = time.time()
                 try:
                     pending[pool.submit(run, spec, progress, spec in remake)] = spec
                 except BrokenProcessPool as error:
@@ -555,6 +567,8 @@ def run_all(specs: list[RunSpec], workers: int) -> float:
                 error = future.exception()
                 if error is not None:
                     failures.append(f"{spec.folder}: {type(error).__name__}: {error}")
+                    # Its dependents may still start from an expert already there (that of another command's run)
+                    experts_since.pop(spec.folder, None)
                 bar.set_postfix_str(f"done {spec.env}/{spec.method_folder}/seed {spec.seed}")
             try:
                 while True:
