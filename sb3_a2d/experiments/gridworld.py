@@ -444,8 +444,9 @@ def check_overrides(overrides: tuple[tuple[str, Any], ...], methods: Sequence[st
             continue
         algo = METHODS[method].algo
         config = load_zoo_config(algo, ENVS[envs[0]], hyperparams=dict(overrides))
+        accepted = constructor_arguments(rl_zoo3.ALGOS[algo])
         for key in dict(overrides):
-            if key in config.hyperparams and key not in constructor_arguments(rl_zoo3.ALGOS[algo]):
+            if key in config.hyperparams and key not in accepted:
                 refused.setdefault(key, []).append(method)
     if refused:
         listed = "; ".join(f"{key} to {', '.join(refusing)}" for key, refusing in refused.items())
