@@ -64,7 +64,8 @@ class CallCounter:
             if counter.counting:
                 backward = th.is_grad_enabled() and any(parameter.requires_grad for parameter in module.parameters())
                 counter.counts[(counter.iteration, len(observations), backward)] += 1
-                counter.module = counter.module or module
+                if counter.module is None:
+                    counter.module = module  # timed below: the network these runs use
             return forward(module, observations)
 
         def counted_learn(model: OnPolicyAlgorithm, *args: Any, **kwargs: Any) -> Any:
@@ -195,6 +196,10 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=4, help="iterations counted per method (buffer full by 3)")
     parser.add_argument("--results", type=Path, default=None, help="a results folder for the measured times")
     args = parser.parse_args()
+    if args.iterations < 3:
+        raise SystemExit(f"--iterations {args.iterations}: at least 3, so that the last one sees a full imitation buffer")
+    if args.budget < args.iterations * 2048:
+        raise SystemExit(f"--budget {args.budget} is below the {args.iterations} iterations counted: raise it")
     th.set_num_threads(1)
     counter = CallCounter()
     counter.install()
