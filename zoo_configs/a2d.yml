@@ -23,6 +23,9 @@
 #   POMDP optima: Tiger Door 1 16.00 x 3, Tiger Door 2 14.00 x 3, Tiger Door 3 12.00 x 3.
 #   Unlike the paper's update, this one needs no Q function on Tiger Door 1: with use_q (the paper's advice) it
 #   stayed blind, -44.1, unless gae_lambda 0.5 and ent_coef 0.02 (the paper's Q settings; 16.00 on one seed).
+#   The constructor's default coefficient, 5.0 (image trainee, 400k): Frozen Lake 4.00 on 5 of 5 seeds, none
+#   leaving the optimum (at 1.0, one of five drifted late to 2.77), but first at 82k-102k against 61k; Tiger Door
+#   first at 102k-143k against 82k-102k. 1.0 stays, as the main figure used it (README, "Measured so far").
 
 a2d_envs/FrozenLake-v0: &gridworld
   n_timesteps: !!float 2e5
