@@ -11,6 +11,7 @@ with open("README.md", encoding="utf-8") as file_handler:
 # rl_zoo3.enjoy imports requests without declaring it; python -m sb3_a2d.train logs to TensorBoard by default
 extras_zoo = ["rl-zoo3>=2.9", "optuna>=3.0", "requests", "tensorboard"]
 extras_driving = ["highway-env>=1.10"]
+extras_external = ["minigrid>=3.0"]
 extras_plots = ["matplotlib", "pandas"]
 extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard"]
 
@@ -37,9 +38,10 @@ setup(
     extras_require={
         "zoo": extras_zoo,
         "driving": extras_driving,
+        "external": extras_external,
         "plots": extras_plots,
         "tests": extras_tests,
-        "all": extras_zoo + extras_driving + extras_plots + extras_tests,
+        "all": extras_zoo + extras_driving + extras_external + extras_plots + extras_tests,
     },
     classifiers=[
         "License :: OSI Approved :: MIT License",

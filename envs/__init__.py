@@ -3,8 +3,14 @@
 ``a2d_envs`` depends on Gymnasium and NumPy only; it imports nothing of ``sb3_a2d``. The driving scenario
 (``a2d_envs.driving``) also needs highway-env (the ``driving`` extra); its ids are registered with string entry
 points, so highway-env (and pygame) are imported only when such an env is made.
+
+``a2d_envs.wrappers`` turns environments users already have into A2D's Dict observations, and
+``a2d_envs.external`` builds an external suite from them: MiniGrid tasks (the ``external`` extra) and
+classic-control tasks with hidden velocities, registered as ``EXTERNAL_IDS``; MiniGrid is imported only when a
+MiniGrid id is made.
 """
 
+from a2d_envs.external import EXTERNAL_IDS
 from a2d_envs.gridworlds import (
     FrozenLakeEnv,
     GridWorldEnv,
@@ -13,6 +19,7 @@ from a2d_envs.gridworlds import (
     TigerDoor3Env,
     TigerDoorEnv,
 )
+from a2d_envs.wrappers import HiddenVelocity, MiniGridPrivileged, PrivilegedObservation
 from gymnasium.envs.registration import register
 
 GRIDWORLD_IDS = {
@@ -32,11 +39,19 @@ for _env_id, _entry_point in {**GRIDWORLD_IDS, **DRIVING_IDS}.items():
     # The envs truncate at their own ``max_steps`` kwarg, so no TimeLimit wrapper is added
     register(id=_env_id, entry_point=_entry_point)
 
+for _env_id, (_entry_point, _kwargs, _max_episode_steps) in EXTERNAL_IDS.items():
+    # The classic-control ids get the TimeLimit of their underlying id here, outside the wrapper
+    register(id=_env_id, entry_point=_entry_point, kwargs=_kwargs, max_episode_steps=_max_episode_steps)
+
 __all__ = [
     "DRIVING_IDS",
+    "EXTERNAL_IDS",
     "GRIDWORLD_IDS",
     "FrozenLakeEnv",
     "GridWorldEnv",
+    "HiddenVelocity",
+    "MiniGridPrivileged",
+    "PrivilegedObservation",
     "TigerDoor1Env",
     "TigerDoor2Env",
     "TigerDoor3Env",
