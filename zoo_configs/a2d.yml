@@ -70,3 +70,48 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
 
 a2d_envs/OccludedPedestrian-v0:
   <<: *driving
+
+# The external suite (MiniGrid and classic control through a2d_envs' wrappers; MiniGrid needs the `external`
+# extra): only what is specific to each env, so that A2D's own settings are the constructor's defaults (they are
+# chosen for the algorithm, not per env). The expert reads the privileged `state`, the trainee the deployable
+# `view` (a symbolic egocentric view, or positions stacked over frames); the rollout shape of the gridworld
+# entries (8 envs x 256 steps); the budgets are those of the suite, the same for every method of an env.
+a2d_envs/MiniGrid-LavaGapS7-View3-v0: &external
+  n_timesteps: !!float 1.5e5
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
+a2d_envs/MiniGrid-DoorKey-5x5-View3-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
+
+# The same task as LavaGapS7-View3 seen in pixels: the trainee reads the RGB `image` through the small CNN, whose
+# patches are the 12-px cells a2d_envs draws (one cell per patch).
+a2d_envs/MiniGrid-LavaGapS7-RGB-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
+  env_kwargs:
+    observation_keys: [state, image]
+  trainee_keys: [image]
+  policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=12)))"
+
+a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
+a2d_envs/CartPole-HiddenVelocity-v0:
+  <<: *external
+  n_timesteps: !!float 1e5
+
+a2d_envs/Pendulum-HiddenVelocity-v0:
+  <<: *external
+  n_timesteps: !!float 2e5

@@ -47,3 +47,45 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
 
 a2d_envs/OccludedPedestrian-v0:
   <<: *driving
+
+# The external suite: ppo.yml's entries (SB3's PPO defaults, 8 envs x 256 steps), the actor on the trainee's
+# `view`, the value function on the privileged `state`, so that RL (Asym) differs from PPO on the view in its
+# value function alone.
+a2d_envs/MiniGrid-LavaGapS7-View3-v0: &external
+  n_timesteps: !!float 1.5e5
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  actor_keys: [view]
+  critic_keys: [state]
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
+a2d_envs/MiniGrid-DoorKey-5x5-View3-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
+
+# The actor reads the RGB view through the A2D trainee's network (the small CNN, 12-px patches: one cell each).
+a2d_envs/MiniGrid-LavaGapS7-RGB-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
+  env_kwargs:
+    observation_keys: [state, image]
+  actor_keys: [image]
+  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=12))"
+
+a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
+a2d_envs/CartPole-HiddenVelocity-v0:
+  <<: *external
+  n_timesteps: !!float 1e5
+
+a2d_envs/Pendulum-HiddenVelocity-v0:
+  <<: *external
+  n_timesteps: !!float 2e5

@@ -53,3 +53,43 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
 
 a2d_envs/OccludedPedestrian-v0:
   <<: *driving
+
+# The external suite: SB3's PPO defaults, with A2D's rollout shape (8 envs x 256 steps) so that both gather the
+# same interactions per update, on the trainee's `view` alone (PPO on the view; RL (MDP) with
+# --env-kwargs observation_keys:"['state']"). The budgets are the suite's, the same as A2D's.
+a2d_envs/MiniGrid-LavaGapS7-View3-v0: &external
+  n_timesteps: !!float 1.5e5
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [view]
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
+a2d_envs/MiniGrid-DoorKey-5x5-View3-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
+
+# The RGB view goes through the network the A2D trainee uses (the small CNN, 12-px patches: one cell each), so
+# that PPO on the view and A2D differ in how they learn, not in what reads the image.
+a2d_envs/MiniGrid-LavaGapS7-RGB-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
+  env_kwargs:
+    observation_keys: [image]
+  policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=12))"
+
+a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
+a2d_envs/CartPole-HiddenVelocity-v0:
+  <<: *external
+  n_timesteps: !!float 1e5
+
+a2d_envs/Pendulum-HiddenVelocity-v0:
+  <<: *external
+  n_timesteps: !!float 2e5
