@@ -13,6 +13,8 @@ extras_zoo = ["rl-zoo3>=2.9", "optuna>=3.0", "requests", "tensorboard"]
 extras_driving = ["highway-env>=1.10"]
 extras_external = ["minigrid>=3.0"]
 extras_plots = ["matplotlib", "pandas"]
+# python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock
+extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm"]
 extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard"]
 
 setup(
@@ -40,8 +42,9 @@ setup(
         "driving": extras_driving,
         "external": extras_external,
         "plots": extras_plots,
+        "experiments": extras_experiments,
         "tests": extras_tests,
-        "all": extras_zoo + extras_driving + extras_external + extras_plots + extras_tests,
+        "all": extras_zoo + extras_driving + extras_external + extras_plots + extras_experiments + extras_tests,
     },
     classifiers=[
         "License :: OSI Approved :: MIT License",

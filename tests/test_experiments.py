@@ -1,18 +1,35 @@
-"""The gridworld reproduction harness end to end, on tiny budgets."""
+"""The experiment runner end to end on tiny budgets, its families' data, the reports, cloning and evaluation."""
 
 import csv
 import json
 import shutil
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_a2d.experiments.gridworld import PROGRESS_COLUMNS, RunSpec, locked, main, plan_runs, run, run_parser
+from sb3_a2d.experiments import FAMILIES, storage
+from sb3_a2d.experiments.cli import main
+from sb3_a2d.experiments.cloning import clone_into_policy, clone_privileged_driver, collect_labelled_states
+from sb3_a2d.experiments.evaluation import evaluate_returns
+from sb3_a2d.experiments.families import EXTERNAL, PENDULUM_MIN_RETURN
+from sb3_a2d.experiments.gridworld import main as gridworld_main
 from sb3_a2d.experiments.plots import paper_claim, read_runs
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
+from sb3_a2d.experiments.provenance import jsonable
+from sb3_a2d.experiments.runner import (
+    PROGRESS_COLUMNS,
+    RunSpec,
+    default_budget,
+    plan_runs,
+    resolve,
+    run,
+    run_parser,
+)
 
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
 TINY += ["--final-eval-episodes", "20", "--set", "n_epochs=2"]
@@ -23,23 +40,26 @@ def read_progress(folder):
         return list(csv.DictReader(file))
 
 
-def test_harness_runs_resumes_and_plots(tmp_path, capsys):
+@pytest.mark.slow
+def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     out = tmp_path / "results"
-    main(["--env", "TigerDoor", "--methods", "a2d_compact,ail", "--workers", "2", "--out", str(out), *TINY])
-    # AIL needs the RL (MDP) expert of the same env and seed: the harness added that run
+    main(["run", "--env", "TigerDoor", "--methods", "a2d_compact,ail", "--workers", "2", "--out", str(out), *TINY])
+    # AIL needs the RL (MDP) expert of the same env and seed: the runner added that run
     runs = {folder.parent.name: folder for folder in out.glob("TigerDoor/*/seed_0")}
     assert set(runs) == {"rl_mdp", "ail@n_epochs=2", "a2d_compact@n_epochs=2"}
+    assert not list(out.glob("**/*.partial"))
     for name, folder in runs.items():
         rows = read_progress(folder)
         assert list(rows[0]) == list(PROGRESS_COLUMNS)
         own = [int(row["own_interactions"]) for row in rows]
         assert own[0] == 0 and own[-1] == 2048 and own == sorted(own)
-        assert all(np.isfinite(float(row["trainee_return"])) for row in rows)
         assert all(-300 <= float(row["trainee_return"]) <= 6 for row in rows)  # Tiger Door: 100 steps of -2, tiger -100
         result = json.loads((folder / "result.json").read_text())
         assert result["own_interactions"] == 2048 and result["final_trainee_episodes"] == 20
-    assert (runs["rl_mdp"] / "expert.zip").is_file()
-    expert_interactions = json.loads((runs["rl_mdp"] / "expert.json").read_text())["interactions"]
+        assert result["progress"]["rows"] == len(rows)
+    expert = storage.expert_folder(runs["rl_mdp"])
+    assert (expert / "expert.zip").is_file()
+    expert_interactions = json.loads((expert / "expert.json").read_text())["interactions"]
     assert expert_interactions == 2048  # the first rollout end at or past --expert-budget 1024 (8 envs x 256)
     ail = read_progress(runs["ail@n_epochs=2"])
     # AIL's curve starts where its expert's training ended; beta drops to 0 after the first iteration
@@ -49,44 +69,43 @@ def test_harness_runs_resumes_and_plots(tmp_path, capsys):
     assert float(a2d[-1]["beta"]) == pytest.approx(0.8)  # one iteration of 2048 steps: beta x0.8
     assert np.isfinite(float(a2d[-1]["divergence"])) and np.isfinite(float(a2d[-1]["expert_return"]))
 
-    # Resume: finished runs are skipped and left untouched
+    # Resume, through the former command line: finished runs are skipped and left untouched
     stamps = {name: (folder / "result.json").stat().st_mtime_ns for name, folder in runs.items()}
     capsys.readouterr()
-    main(["--env", "TigerDoor", "--methods", "a2d_compact,ail", "--out", str(out), *TINY])
+    gridworld_main(["--env", "TigerDoor", "--methods", "a2d_compact,ail", "--out", str(out), *TINY])
     assert "Skipping 3 finished run(s)" in capsys.readouterr().out
     assert stamps == {name: (folder / "result.json").stat().st_mtime_ns for name, folder in runs.items()}
 
     # A clone has the results but not the model files: a finished RL (MDP) run whose expert an unfinished AIL run
     # needs is rerun up to its expert, which comes out the same, and its results are left as they were
-    expert_files = ("expert.zip", "expert.json")
-    expert = PPO.load(runs["rl_mdp"] / "expert.zip").policy.state_dict()
+    weights = PPO.load(expert / "expert.zip").policy.state_dict()
     kept = {name: (runs["rl_mdp"] / name).read_bytes() for name in ("progress.csv", "result.json")}
-    for name in expert_files:
-        (runs["rl_mdp"] / name).unlink()
+    shutil.rmtree(expert)
     shutil.rmtree(runs["ail@n_epochs=2"])
-    main(["--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY])
+    main(["run", "--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY])
     assert "Remaking the expert of 1 finished RL (MDP) run(s)" in capsys.readouterr().out
     assert kept == {name: (runs["rl_mdp"] / name).read_bytes() for name in kept}
-    remade = PPO.load(runs["rl_mdp"] / "expert.zip").policy.state_dict()
-    assert all(th.equal(expert[name], remade[name]) for name in expert)
-    assert json.loads((runs["rl_mdp"] / "expert.json").read_text())["interactions"] == expert_interactions
+    remade = PPO.load(expert / "expert.zip").policy.state_dict()
+    assert all(th.equal(weights[name], remade[name]) for name in weights)
+    assert json.loads((expert / "expert.json").read_text())["interactions"] == expert_interactions
     assert (runs["ail@n_epochs=2"] / "result.json").is_file()
 
     # Finished runs made with other settings are not mixed into this command's runs
     with pytest.raises(SystemExit, match="was run with other settings \\(eval_freq 1024 there, 2048 asked\\)"):
-        main(["--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY, "--eval-freq", "2048"])
+        main(["run", "--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY, "--eval-freq", "2048"])
 
-    docs = tmp_path / "docs"
-    main(["plot", "--results", str(out), "--out", str(docs)])
-    assert (docs / "gridworld_TigerDoor.png").stat().st_size > 10_000
-    table = (docs / "gridworld.md").read_text()
+    report = tmp_path / "report"
+    gridworld_main(["plot", "--results", str(out), "--out", str(report)])
+    assert (report / "gridworld_TigerDoor.png").stat().st_size > 10_000
+    table = (report / "gridworld.md").read_text()
     for label in ("RL (MDP)", "AIL, n_epochs=2", "A2D (Compact), n_epochs=2"):
         assert f"| TigerDoor | {label} |" in table
+    assert "stale" not in table.split("| stale runs |")[1]  # none of these runs is stale
     seconds = sum(json.loads((folder / "result.json").read_text())["wall_clock_s"] for folder in runs.values())
     assert f"one process per run): 0: {seconds / 60:.1f} min (3 runs)." in table
 
     # A run in progress (no result.json yet) would cut its method's curves short: drawn only on request
-    in_progress = out / "TigerDoor" / "rl_mdp" / "seed_1"
+    in_progress = storage.partial_folder(out / "TigerDoor" / "rl_mdp" / "seed_1")
     in_progress.mkdir()
     header, first_row = (runs["rl_mdp"] / "progress.csv").read_text().splitlines()[:2]
     (in_progress / "progress.csv").write_text(f"{header}\n{first_row}\n")
@@ -111,16 +130,18 @@ def test_table_states_the_papers_claim(env, folder, claim):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--env", "Lava"], "Unknown env \\['Lava'\\]"),
-        (["--methods", "a2d,rl_mdp"], "Unknown method \\['a2d'\\]"),
-        (["--set", "gae_lambda"], "--set expects key=value"),
-        (["--methods", "rl_mdp", "--budget", "1000"], "below --expert-budget"),
+        (["run", "--env", "Lava"], "Unknown env \\['Lava'\\] in the gridworld suite"),
+        (["run", "--methods", "a2d,rl_mdp"], "Unknown method \\['a2d'\\]"),
+        (["run", "--suite", "external", "--methods", "a2d_image"], "Unknown method \\['a2d_image'\\] in the external"),
+        (["run", "--set", "gae_lambda"], "--set expects key=value"),
+        (["run", "--methods", "rl_mdp,ail", "--budget", "1000"], "below --expert-budget"),
         (
-            ["--methods", "rl_image,a2d_compact", "--set", "expert_divergence_coef=5"],
+            ["run", "--methods", "rl_image,a2d_compact", "--set", "expert_divergence_coef=5"],
             "argument their algorithm does not have \\(expert_divergence_coef to rl_image\\).*--methods a2d_compact",
         ),
-        (["--methods", "a2d_compact", "--set", "n_envs=4", "beta_dcay=0.5"], "beta_dcay to a2d_compact.*check the name"),
-        (["plot", "--results", "/nonexistent"], "No runs under /nonexistent"),
+        (["run", "--methods", "a2d_compact", "--set", "n_envs=4", "beta_dcay=0.5"], "beta_dcay to a2d_compact.*check the name"),
+        (["report", "--results", "/nonexistent"], "No runs under /nonexistent"),
+        (["train"], "expected run or report, got train"),
     ],
 )
 def test_bad_command_line(argv, message):
@@ -130,22 +151,170 @@ def test_bad_command_line(argv, message):
 
 def test_a_run_held_by_another_process_is_not_run_twice(tmp_path):
     spec = RunSpec("TigerDoor", "rl_mdp", 0, budget=2048, out=str(tmp_path))
-    with locked(spec.folder):
+    with storage.locked(spec.folder):
         with pytest.raises(RuntimeError, match="is being run by another process"):
             run(spec)
-    assert not (spec.folder / "progress.csv").exists()
+    assert not spec.folder.exists() and not storage.partial_folder(spec.folder).exists()
 
 
 def test_runs_are_planned_seed_by_seed_with_the_expert_first():
     # Runs are handed out in this order, so a command cut short leaves whole seeds finished
     args = run_parser().parse_args(["--env", "TigerDoor", "FrozenLake", "--methods", "ail,rl_image", "--seeds", "2"])
-    planned = [(spec.seed, spec.method, spec.env) for spec in plan_runs(args)]
-    assert planned == [
+    specs = plan_runs(args)
+    assert [(spec.seed, spec.method, spec.env) for spec in specs] == [
         (seed, method, env)
         for seed in (0, 1)
         for method in ("rl_mdp", "ail", "rl_image")
         for env in ("TigerDoor", "FrozenLake")
     ]
+    # Every method of a config gets the same budget by default: the largest of its entries' (PPO's 200k on Tiger
+    # Door, where A2D's entry has 100k)
+    assert {spec.env: spec.budget for spec in specs} == {"TigerDoor": 200_000, "FrozenLake": 200_000}
+    assert all(spec.out == "results/gridworld" and spec.suite == "gridworld" for spec in specs)
+
+
+def test_external_suite_is_built_from_the_zoo_entries():
+    budgets = {
+        "LavaGapS7-View3": 150_000,
+        "LavaCrossingS9N1-View3": 300_000,
+        "DoorKey-5x5-View3": 200_000,
+        "LavaGapS7-RGB": 200_000,
+        "MemoryS7-View3-Stack4": 300_000,
+        "CartPole-HiddenVelocity": 100_000,
+        "Pendulum-HiddenVelocity": 200_000,
+    }
+    assert {env: default_budget("external", env) for env in EXTERNAL.envs} == budgets
+    assert EXTERNAL.envs["Pendulum-HiddenVelocity"].return_range == (PENDULUM_MIN_RETURN, 0.0)
+    assert PENDULUM_MIN_RETURN == pytest.approx(-16.2736 * 200, abs=0.1)
+    for env in ("LavaGapS7-View3", "LavaGapS7-RGB"):
+        view = "image" if env.endswith("RGB") else "view"
+        entries = {method: resolve("external", env, method) for method in EXTERNAL.methods}
+        assert entries["a2d"].hyperparams["trainee_keys"] == [view]
+        assert entries["a2d"].config.env_kwargs == {"observation_keys": ["state", view]}
+        assert entries["ppo_view"].config.env_kwargs == {"observation_keys": [view]}
+        assert entries["rl_mdp"].config.env_kwargs == {"observation_keys": ["state"]}
+        assert entries["rl_asym"].hyperparams["actor_keys"] == [view]
+        assert entries["ail"].hyperparams["train_expert"] is False
+        for resolved in entries.values():
+            assert resolved.config.n_envs == 8 and resolved.hyperparams["n_steps"] == 256
+        # A2D with the constructor's defaults: the entry's keys, rollout shape and (RGB) CNN, nothing else
+        assert set(entries["a2d_defaults"].hyperparams) <= {"policy", "expert_keys", "trainee_keys", "n_steps", "policy_kwargs"}
+        if view == "image":
+            trainee = entries["a2d"].hyperparams["policy_kwargs"]["trainee_kwargs"]
+            assert trainee["features_extractor_kwargs"] == {"patch_size": 12}
+            assert entries["a2d_defaults"].hyperparams["policy_kwargs"] == entries["a2d"].hyperparams["policy_kwargs"]
+
+
+def test_every_family_method_resolves():
+    # The report compares every run with what its entry resolves to today: every (env, method) must resolve
+    for family in FAMILIES.values():
+        for env in family.envs:
+            for method in family.methods:
+                record = resolve(family.name, env, method).record()
+                assert json.loads(json.dumps(record)) == record
+
+
+def test_jsonable():
+    from stable_baselines3.common.torch_layers import CombinedExtractor
+
+    from sb3_a2d.zoo import load_hyperparameters
+
+    kwargs = load_hyperparameters("ppo", "a2d_envs/TigerDoor-v0")
+    assert jsonable(kwargs)["learning_rate"] == "SimpleLinearSchedule(initial_value=0.0003)"
+    assert jsonable(kwargs)["policy_kwargs"] == {
+        "features_extractor_class": "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
+    }
+    assert jsonable({"a": (np.float32(0.5), np.arange(2)), "b": CombinedExtractor, "c": object()}) == {
+        "a": [0.5, [0, 1]],
+        "b": "stable_baselines3.common.torch_layers.CombinedExtractor",
+        "c": "<builtins.object>",
+    }
+
+
+def _fake_run(out, env, method, seed, final, rows, overrides=()):
+    """A committed run whose recorded hyperparameters are today's."""
+    folder = RunSpec(env, method, seed, 4096, str(out), overrides=tuple(overrides), suite="external").folder
+    partial = storage.partial_folder(folder)
+    partial.mkdir(parents=True)
+    with open(partial / "progress.csv", "w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(PROGRESS_COLUMNS)
+        for interactions, value in rows:
+            writer.writerow([interactions, interactions, value, 0, 10, value, "nan", "nan", "nan", 1.0])
+    result = {
+        "final_trainee_return": final,
+        "wall_clock_s": 1.0,
+        "spec": {"overrides": [list(pair) for pair in overrides]},
+        **resolve("external", env, method, overrides).record(),
+        "provenance": {"git_commit": None},
+    }
+    storage.commit_run(partial, folder, result)
+    return folder
+
+
+def test_external_report_table(tmp_path):
+    out = tmp_path / "results"
+    env = "CartPole-HiddenVelocity"
+    for seed, (a2d, ppo) in enumerate([(500.0, 100.0), (400.0, 200.0), (450.0, 150.0)]):
+        _fake_run(out, env, "a2d", seed, a2d, [(0, 20.0), (2048, 300.0), (4096, 420.0 + seed)])
+        _fake_run(out, env, "ppo_view", seed, ppo, [(0, 20.0), (2048, 60.0), (4096, ppo)])
+    main(["report", "--suite", "external", "--results", str(out), "--out", str(tmp_path / "report")])
+    table = (tmp_path / "report" / "external.md").read_text()
+    assert (tmp_path / "report" / f"external_{env}.png").is_file()
+    # The best median final return is A2D's 450: the target is 405, which A2D's seeds 0-2 reach at 4096
+    assert "interactions to 90 % of the best final return (405)" in table
+    assert "| A2D | 3 | 450.00 [425.00, 475.00] | 500.00, 400.00, 450.00 | 4,096 | 3/3 | — |" in table
+    assert "| PPO (view) | 3 | 150.00 [125.00, 175.00] | 100.00, 200.00, 150.00 | — | 0/3 | — |" in table
+    assert "A2D − PPO (view), medians: +0.600 of the return range." in table  # (450 - 150) / 500
+
+
+def test_clone_fits_a_rule():
+    space = spaces.Dict({"state": spaces.Box(-1, 1, (2,), dtype=np.float32)})
+    states = np.random.default_rng(0).uniform(-1, 1, (512, 2)).astype(np.float32)
+    labels = (states[:, 0] > states[:, 1]).astype(int)
+    policy, accuracy = clone_into_policy(space, spaces.Discrete(2), states, labels, seed=0, epochs=30, batch_size=64)
+    assert accuracy > 0.95
+    with pytest.raises(ValueError, match="as many labels as states"):
+        clone_into_policy(space, spaces.Discrete(2), states, labels[:3], seed=0, epochs=1, batch_size=64)
+
+
+def test_clone_privileged_driver_and_labelled_states():
+    pytest.importorskip("highway_env")
+    policy, accuracy, samples = clone_privileged_driver("a2d_envs/OccludedPedestrianDiscrete-v0", seed=0, episodes=2, epochs=2)
+    assert samples > 20 and 0 <= accuracy <= 1
+    env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state",))
+    states, labels = collect_labelled_states(env, lambda obs: 0, episodes=2, epsilon=1.0, seed=0)
+    assert len(states) == len(labels) and set(labels) == {0} and states[0].shape == env.observation_space["state"].shape
+
+
+class _FixedLength(gym.Env):
+    """Episodes of ``length`` steps with reward 1 per step: the return is the length."""
+
+    observation_space = spaces.Box(0, 1, (1,))
+    action_space = spaces.Discrete(2)
+
+    def __init__(self, length):
+        self.length, self.t = length, 0
+
+    def reset(self, *, seed=None, options=None):
+        self.t = 0
+        return np.zeros(1, dtype=np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(1, dtype=np.float32), 1.0, self.t >= self.length, False, {}
+
+
+def test_balanced_evaluation_counts_long_episodes_equally():
+    env = DummyVecEnv([lambda: _FixedLength(1), lambda: _FixedLength(10)])
+
+    def predict(observation, deterministic):
+        return np.zeros(2, dtype=int)
+
+    first_to_end = evaluate_returns(predict, env, max_episodes=10, max_interactions=None)
+    assert list(first_to_end.returns) == [1.0] * 10  # the short episodes end first: the long one is left out
+    balanced = evaluate_returns(predict, env, max_episodes=10, max_interactions=None, balanced=True)
+    assert sorted(balanced.returns) == [1.0] * 5 + [10.0] * 5
 
 
 def test_pretrained_encoder_regresses_state_and_stays_frozen(tmp_path):

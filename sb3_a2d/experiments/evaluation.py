@@ -2,10 +2,10 @@
 budget of interactions)."""
 
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Any, Callable, Optional
 
 import numpy as np
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
 #: ``predict(observation, deterministic) -> actions`` on a batch of VecEnv observations
 Predict = Callable[[dict, bool], np.ndarray]
@@ -39,9 +39,16 @@ def evaluate_returns(
     deterministic: bool = False,
     max_episodes: int = 500,
     max_interactions: Optional[int] = 2000,
+    balanced: bool = False,
 ) -> EvaluationResult:
     """Run ``predict`` in ``env`` until ``max_episodes`` episodes have ended or ``max_interactions`` env steps
     have been taken, whichever comes first; only completed episodes are counted.
+
+    Counting the first episodes to end favours short ones (the paper's protocol does so, with a budget of
+    interactions). With ``balanced``, every env of ``env`` instead contributes its first
+    ``ceil(max_episodes / env.num_envs)`` episodes, so that the returns are those of whole, independent episodes
+    whatever their length; the result then holds that many episodes per env (up to ``num_envs - 1`` more than
+    ``max_episodes``).
 
     The env is reset first, so consecutive evaluations on one seeded env see fresh episodes. A policy that never
     ends an episode within ``max_interactions`` yields no returns: the env's own time limit bounds every episode.
@@ -51,20 +58,72 @@ def evaluate_returns(
     :param deterministic: Whether the policy acts deterministically
     :param max_episodes: Episodes after which to stop
     :param max_interactions: Env steps after which to stop (``None``: no limit, wait for ``max_episodes``)
+    :param balanced: Whether every env contributes the same number of episodes
     :return: the completed episodes' returns and the steps taken
     """
     if max_episodes < 1:
         raise ValueError(f"max_episodes must be at least 1, got {max_episodes}")
+    quota = -(-max_episodes // env.num_envs) if balanced else max_episodes
+    wanted = quota * env.num_envs if balanced else max_episodes
     observation = env.reset()
     running = np.zeros(env.num_envs)
+    counts = np.zeros(env.num_envs, dtype=int)
     returns: list[float] = []
     interactions = 0
-    while len(returns) < max_episodes and (max_interactions is None or interactions < max_interactions):
+    while len(returns) < wanted and (max_interactions is None or interactions < max_interactions):
         actions = predict(observation, deterministic)
         observation, rewards, dones, _ = env.step(actions)
         interactions += env.num_envs
         running += rewards
         for index in np.flatnonzero(dones):
-            returns.append(float(running[index]))
+            if counts[index] < quota:
+                returns.append(float(running[index]))
+                counts[index] += 1
             running[index] = 0.0
-    return EvaluationResult(np.asarray(returns[:max_episodes]), interactions)
+    return EvaluationResult(np.asarray(returns[:wanted]), interactions)
+
+
+def evaluate_model(
+    model: Any, eval_env: VecEnv, max_episodes: int, max_interactions: Optional[int], balanced: bool = False
+) -> dict[str, float]:
+    """One evaluation row of a model: the deployed policy's stochastic and deterministic returns, and, for A2D,
+    its expert's return, F(psi) and beta.
+
+    :param model: An SB3 model (A2D's deployed policy is its trainee)
+    :param eval_env: Evaluation VecEnv with the model's keys
+    :param max_episodes: Episodes of the stochastic evaluation (the deterministic one takes at most 100)
+    :param max_interactions: Env steps each evaluation stops after (``None``: no limit)
+    :param balanced: See :func:`evaluate_returns`
+    :return: ``trainee_return`` (stochastic), ``trainee_return_se``, ``trainee_episodes``,
+        ``deterministic_return``, ``expert_return``, ``divergence``, ``beta`` (NaN where they do not apply)
+    """
+    from sb3_a2d import A2D
+
+    if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
+        sync_envs_normalization(model.get_env(), eval_env)
+
+    def trainee(observation: dict, deterministic: bool) -> np.ndarray:
+        return model.predict(observation, deterministic=deterministic)[0]
+
+    stochastic = evaluate_returns(trainee, eval_env, False, max_episodes, max_interactions, balanced)
+    deterministic = evaluate_returns(trainee, eval_env, True, min(100, max_episodes), max_interactions, balanced)
+    row = {
+        "trainee_return": stochastic.mean,
+        "trainee_return_se": stochastic.standard_error,
+        "trainee_episodes": len(stochastic.returns),
+        "deterministic_return": deterministic.mean,
+        "expert_return": float("nan"),
+        "divergence": float("nan"),
+        "beta": float("nan"),
+    }
+    if isinstance(model, A2D):
+
+        def expert(observation: dict, deterministic: bool) -> np.ndarray:
+            return model.predict_expert(observation, deterministic=deterministic)[0]
+
+        row.update(
+            expert_return=evaluate_returns(expert, eval_env, False, max_episodes, max_interactions, balanced).mean,
+            divergence=model.divergence,
+            beta=model.beta,
+        )
+    return row

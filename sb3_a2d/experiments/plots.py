@@ -1,25 +1,28 @@
 """Figures and the results table of the gridworld reproduction, in the paper's style.
 
-    python -m sb3_a2d.experiments.gridworld plot --results results/gridworld --out docs/results
+    python -m sb3_a2d.experiments report --suite gridworld --results results/gridworld --out results/gridworld/report
 
 Reward is normalised as in the paper (the MDP optimum sits at -1), on a symlog axis, as the median and 25-75 %
 band over seeds; AIL and Pre-Enc curves start at the interactions their expert (and encoder data) cost.
 """
 
-import argparse
-import csv
-import json
 import warnings
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import a2d_envs  # noqa: F401  (registers the ids)
 import gymnasium as gym
 import numpy as np
 
-from sb3_a2d.experiments.gridworld import ENVS, METHODS
+from sb3_a2d.experiments.families import GRIDWORLD
+from sb3_a2d.experiments.storage import read_runs as read_run_list
+
+ENVS = {name: env.env_id for name, env in GRIDWORLD.envs.items()}
+METHODS = GRIDWORLD.methods
+#: ``(env, method folder) -> [run, ...]``, each run as :func:`sb3_a2d.experiments.storage.read_runs` gives it
+Runs = dict[tuple[str, str], list[dict[str, Any]]]
 
 #: What the paper reports, per method (Fig. 3 and its text; appendix B for Tiger Door 1-3)
 PAPER = {
@@ -40,28 +43,32 @@ TOLERANCE = 0.3
 
 
 def optima(env: str) -> dict[str, float]:
+    """The MDP and POMDP optima of a gridworld and the return of imitating the MDP expert blindly."""
     unwrapped = gym.make(ENVS[env]).unwrapped
     return {"mdp": unwrapped.mdp_optimum, "pomdp": unwrapped.pomdp_optimum, "blind": unwrapped.blind_imitation_return}
 
 
-def read_runs(results: Path, unfinished: bool = False) -> dict[tuple[str, str], list[dict]]:
+def group_runs(runs: list[dict[str, Any]]) -> Runs:
+    """``(env, method folder) -> [run, ...]`` from a list of runs."""
+    grouped: Runs = defaultdict(list)
+    for run in runs:
+        grouped[(run["env"], run["method_folder"])].append(run)
+    return dict(grouped)
+
+
+def read_runs(results: Path, unfinished: bool = False) -> Runs:
     """``(env, method folder) -> [run, ...]`` with each run's progress rows and result (``None`` if unfinished).
 
-    :param results: The harness's ``--out`` folder
+    :param results: The runner's ``--out`` folder
     :param unfinished: Whether to include runs still in progress (they have no ``result.json``); a method's curve
         ends where its shortest run does, so by default they are left out
     """
-    runs: dict[tuple[str, str], list[dict]] = defaultdict(list)
-    for progress in sorted(results.glob("*/*/seed_*/progress.csv")):
-        seed_folder = progress.parent
-        env, method_folder = seed_folder.parent.parent.name, seed_folder.parent.name
-        with open(progress) as file:
-            rows = [{key: float(value) for key, value in row.items()} for row in csv.DictReader(file)]
-        result_file = seed_folder / "result.json"
-        result = json.loads(result_file.read_text()) if result_file.is_file() else None
-        if rows and (result is not None or unfinished):
-            runs[(env, method_folder)].append({"seed": seed_folder.name, "rows": rows, "result": result})
-    return runs
+    return group_runs(read_run_list(results, unfinished=unfinished))
+
+
+def stale_count(method_runs: list[dict[str, Any]]) -> int:
+    """How many of these runs the report marked as stale (made with other settings than today's entries)."""
+    return sum(bool(run.get("stale")) for run in method_runs)
 
 
 def method_of(folder: str) -> str:
@@ -100,7 +107,8 @@ def curves(runs: list[dict], column: str) -> tuple[np.ndarray, np.ndarray, np.nd
         return x, *np.nanpercentile(values, [50, 25, 75], axis=0)  # type: ignore[return-value]
 
 
-def plot_env(env: str, runs: dict[tuple[str, str], list[dict]], out: Path) -> Path:
+def plot_env(env: str, runs: Runs, out: Path) -> Path:
+    """The paper-style figure of one gridworld: normalised reward and F(psi), median and quartiles over seeds."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -114,8 +122,9 @@ def plot_env(env: str, runs: dict[tuple[str, str], list[dict]], out: Path) -> Pa
     for index, (folder, method_runs) in enumerate(env_runs):
         color = f"C{index % 10}"
         x, median, low, high = curves(method_runs, "trainee_return")
+        stale = " [stale]" if stale_count(method_runs) else ""
         reward_ax.plot(
-            x, median - shift, color=color, marker=".", markersize=3, label=f"{label_of(folder)} ({len(method_runs)})"
+            x, median - shift, color=color, marker=".", markersize=3, label=f"{label_of(folder)} ({len(method_runs)}){stale}"
         )
         reward_ax.fill_between(x, low - shift, high - shift, color=color, alpha=0.2)
         x, median, low, high = curves(method_runs, "divergence")
@@ -157,11 +166,14 @@ def quartiles(values: Sequence[float]) -> str:
     return f"{median:.2f} [{low:.2f}, {high:.2f}]"
 
 
-def table(runs: dict[tuple[str, str], list[dict]]) -> str:
+def table(runs: Runs) -> str:
+    """The results table: per (env, method folder), final returns against the paper's, how many seeds reached
+    the optimum and when, wall-clock per run, and how many runs are stale."""
     lines = [
         "| env | method | final return, median [25 %, 75 %] | per seed | paper | final return ≥ optimum − 0.3 | "
-        "reached it at some evaluation | interactions to first reach it (median) | wall-clock per run (median) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "reached it at some evaluation | interactions to first reach it (median) | wall-clock per run (median) | "
+        "stale runs |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for (env, folder), method_runs in sorted(runs.items()):
         best = optima(env)
@@ -179,12 +191,13 @@ def table(runs: dict[tuple[str, str], list[dict]]) -> str:
             f"| {paper} | {sum(final >= target for final in finals)}/{len(finished)} (≥ {target:g}) "
             f"| {len(reached_at)}/{len(finished)} "
             f"| {f'{np.median(reached_at):,.0f}' if reached_at else '—'} "
-            f"| {f'{np.median(seconds):.0f} s' if seconds else '—'} |"
+            f"| {f'{np.median(seconds):.0f} s' if seconds else '—'} "
+            f"| {f'{stale_count(method_runs)}/{len(method_runs)}' if stale_count(method_runs) else '—'} |"
         )
     return "\n".join(lines)
 
 
-def per_seed_time(runs: dict[tuple[str, str], list[dict]]) -> str:
+def per_seed_time(runs: Runs) -> str:
     """The process time of each seed (its runs' wall-clock summed), over the methods and envs it has runs of."""
     seconds: dict[str, list[float]] = defaultdict(list)
     for method_runs in runs.values():
@@ -198,28 +211,34 @@ def per_seed_time(runs: dict[tuple[str, str], list[dict]]) -> str:
     return f"Process time per seed (its finished runs' wall-clock summed; one process per run): {listed}."
 
 
-def main(argv: Optional[Sequence[str]] = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m sb3_a2d.experiments.gridworld plot", description=__doc__)
-    parser.add_argument("--results", type=Path, default=Path("results/gridworld"))
-    parser.add_argument("--out", type=Path, default=Path("docs/results"))
-    parser.add_argument(
-        "--unfinished", action="store_true", help="also draw runs still in progress (each curve ends with its shortest run)"
-    )
-    args = parser.parse_args(argv)
-    runs = read_runs(args.results, unfinished=args.unfinished)
-    if not runs:
-        hint = "" if args.unfinished else " (finished runs have a result.json; --unfinished draws runs in progress)"
-        raise SystemExit(f"No runs under {args.results}: expected <env>/<method>/seed_<n>/progress.csv files{hint}")
+def write_report(runs: Runs, out: Path, command: str) -> list[Path]:
+    """Write the figures (``gridworld_<env>.png``) and the table (``gridworld.md``) of ``runs`` into ``out``.
+
+    :param runs: The runs, grouped (:func:`group_runs`); a run with a non-empty ``stale`` list is marked
+    :param out: Folder of the report
+    :param command: The command that wrote it, quoted in the table's header
+    :return: the files written
+    """
     envs = sorted({env for env, _ in runs})
-    figures = [plot_env(env, runs, args.out) for env in envs]
+    figures = [plot_env(env, runs, out) for env in envs]
     total = sum(run["result"]["wall_clock_s"] for method_runs in runs.values() for run in method_runs if run["result"])
+    stale = sum(stale_count(method_runs) for method_runs in runs.values())
     text = [
         "# Gridworld reproduction",
         "",
-        "Written by `python -m sb3_a2d.experiments.gridworld plot`. Final return: the stochastic trainee (the deployed "
+        f"Written by `{command}`. Final return: the stochastic trainee (the deployed "
         "policy) over the run's final evaluation episodes; the paper's evaluations are stochastic too. "
         "Interactions include those of the expert (and encoder data) for AIL and Pre-Enc.",
         "",
+        *(
+            [
+                f"**{stale} run(s) are stale**: they record other hyperparameters than today's zoo entries resolve to, "
+                "or none (made before results recorded them); `stale runs` counts them per row.",
+                "",
+            ]
+            if stale
+            else []
+        ),
         table(runs),
         "",
         f"Sum of the runs' wall-clock: {total / 60:.1f} min (runs in parallel overlap; the command prints its own total).",
@@ -229,5 +248,6 @@ def main(argv: Optional[Sequence[str]] = None) -> None:
         *[f"![{figure.stem}]({figure.name})" for figure in figures],
         "",
     ]
-    (args.out / "gridworld.md").write_text("\n".join(text))
-    print(f"Wrote {', '.join(str(figure) for figure in figures)} and {args.out / 'gridworld.md'}")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "gridworld.md").write_text("\n".join(text))
+    return [*figures, out / "gridworld.md"]

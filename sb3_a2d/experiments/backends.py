@@ -1,0 +1,181 @@
+"""Where runs execute: the seam between the runner's scheduling and the processes that train.
+
+A backend takes a function and its arguments and returns a handle with ``done()`` and ``result()`` (a
+:class:`concurrent.futures.Future` here; a cluster executor's job handle has the same two methods), and hands
+back the progress reports that runs send through :func:`report_progress`. Two backends exist:
+
+- :class:`InProcessBackend`: runs each call at once, in this process;
+- :class:`LocalProcessBackend`: a pool of spawned worker processes that die with the process that started them,
+  however it dies (``SIGKILL`` included): on Linux the kernel kills them (``PR_SET_PDEATHSIG``), and everywhere
+  a thread in each worker watches the parent's pid. Progress comes back through a ``multiprocessing`` queue
+  handed to the workers when they start (no ``Manager`` server process, which would outlive a killed parent).
+"""
+
+import ctypes
+import ctypes.util
+import multiprocessing
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any, Callable, Optional, Protocol
+
+#: Where :func:`report_progress` sends ``(run folder, new interactions)`` in this process (set by the backend)
+_progress_sink: Optional[Any] = None
+#: ``prctl`` option that makes the kernel send a signal when the parent dies (``linux/prctl.h``)
+PR_SET_PDEATHSIG = 1
+#: Seconds between two looks of the watchdog thread at the parent's pid
+WATCHDOG_PERIOD = 0.5
+
+
+def report_progress(folder: str, interactions: int) -> None:
+    """Tell the command that ``interactions`` more interactions of the run in ``folder`` are done (for its
+    progress bar); does nothing where no backend listens."""
+    if _progress_sink is not None:
+        _progress_sink.put((folder, interactions))
+
+
+class Handle(Protocol):
+    """What :meth:`Backend.submit` returns: a :class:`concurrent.futures.Future` or a cluster job."""
+
+    def done(self) -> bool: ...
+
+    def result(self) -> Any: ...
+
+
+class Backend(Protocol):
+    """Executes the runner's calls.
+
+    :param workers: Calls that may run at once
+    """
+
+    workers: int
+
+    def submit(self, function: Callable[..., Any], *args: Any) -> Handle:
+        """Start ``function(*args)`` (a module-level function: workers import it) and return its handle."""
+        ...
+
+    def progress(self) -> list[tuple[str, int]]:
+        """The progress reports received since the last call."""
+        ...
+
+    def close(self, cancel: bool = False) -> None:
+        """Release the workers; with ``cancel``, stop the calls still running."""
+        ...
+
+
+def _drain(source: Any) -> list[tuple[str, int]]:
+    reports = []
+    try:
+        while True:
+            reports.append(source.get_nowait())
+    except queue.Empty:
+        pass
+    except (OSError, EOFError, ValueError):  # the queue was closed under a dead pool
+        pass
+    return reports
+
+
+class InProcessBackend:
+    """Runs every call in this process, one after the other (``--workers 1``)."""
+
+    workers = 1
+
+    def __init__(self) -> None:
+        global _progress_sink
+        self._queue: "queue.SimpleQueue[tuple[str, int]]" = queue.SimpleQueue()
+        _progress_sink = self._queue
+
+    def submit(self, function: Callable[..., Any], *args: Any) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(function(*args))
+        except Exception as error:  # noqa: BLE001  (the runner reports it as the run's failure)
+            future.set_exception(error)
+        return future
+
+    def progress(self) -> list[tuple[str, int]]:
+        return _drain(self._queue)
+
+    def close(self, cancel: bool = False) -> None:
+        global _progress_sink
+        _progress_sink = None
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """Make this process die as soon as the process ``parent_pid`` (its parent) does.
+
+    On Linux the kernel sends ``SIGKILL`` when the parent exits (``prctl(PR_SET_PDEATHSIG)``); a daemon thread
+    that compares the parent's pid with ``parent_pid`` every :data:`WATCHDOG_PERIOD` seconds covers the other
+    systems (and a parent that died before the ``prctl`` call).
+
+    :param parent_pid: The pid of the process that started this one
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the watchdog below still applies
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            if os.getppid() != parent_pid:
+                os.kill(os.getpid(), signal.SIGKILL)
+            time.sleep(WATCHDOG_PERIOD)
+
+    threading.Thread(target=watch, name="die-with-parent", daemon=True).start()
+
+
+def _initialize_worker(progress_queue: Any, parent_pid: int) -> None:
+    """Pool initializer: die with the parent, report progress through ``progress_queue``."""
+    global _progress_sink
+    die_with_parent(parent_pid)
+    _progress_sink = progress_queue
+
+
+class LocalProcessBackend:
+    """A pool of ``workers`` spawned processes on this machine, which die with this process.
+
+    :param workers: Number of worker processes
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        context = multiprocessing.get_context("spawn")
+        self._queue = context.Queue()
+        self._pool = ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_initialize_worker, initargs=(self._queue, os.getpid())
+        )
+
+    def submit(self, function: Callable[..., Any], *args: Any) -> Future:
+        return self._pool.submit(function, *args)
+
+    def progress(self) -> list[tuple[str, int]]:
+        return _drain(self._queue)
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            # Runs in progress stop now (their attempts are redone by the next command); shutdown alone would
+            # wait for them
+            processes = list(getattr(self._pool, "_processes", {}).values())
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            for process in processes:
+                if process.is_alive():
+                    process.kill()
+            for process in processes:
+                process.join(timeout=5)
+        else:
+            self._pool.shutdown(wait=True)
+        self._queue.close()
+        self._queue.join_thread()
+
+
+def make_backend(workers: int) -> Backend:
+    """The backend for ``--workers``: this process for 1, a local pool otherwise."""
+    return InProcessBackend() if workers == 1 else LocalProcessBackend(workers)

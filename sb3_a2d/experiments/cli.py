@@ -1,0 +1,40 @@
+"""The command line of the experiment runner.
+
+    python -m sb3_a2d.experiments run --suite gridworld|driving|external --env ... --methods ... --seeds N \\
+        --budget ... --workers W --out results/<suite>
+    python -m sb3_a2d.experiments report --suite ... --results results/<suite> --out results/<suite>/report
+
+``run --help`` and ``report --help`` list every option.
+"""
+
+import sys
+from collections.abc import Sequence
+from typing import Optional
+
+USAGE = (
+    "usage: python -m sb3_a2d.experiments {run,report} [options]\n"
+    "  run     train every (env, method, seed) run of a suite that is not finished yet\n"
+    "  report  tables and curves of a suite's finished runs\n"
+    "Options: python -m sb3_a2d.experiments run --help (or report --help)"
+)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> None:
+    """Dispatch ``run`` and ``report``.
+
+    :param argv: The arguments (default: ``sys.argv[1:]``)
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in ("run", "report"):
+        if argv and argv[0] in ("-h", "--help"):
+            print(USAGE)
+            return
+        raise SystemExit(f"{USAGE}\nexpected run or report, got {argv[0] if argv else 'nothing'}")
+    if argv[0] == "run":
+        from sb3_a2d.experiments.runner import main as run_main
+
+        run_main(argv[1:])
+    else:
+        from sb3_a2d.experiments.report import main as report_main
+
+        report_main(argv[1:])

@@ -1,0 +1,263 @@
+"""The comparisons the experiment runner knows, as data: env *families* (suites), their envs and their methods.
+
+A family lists its envs (short names for folders and the command line, their Gymnasium ids, the keys the trainee
+reads and the range of an episode's return), its methods (which rl-zoo entry, which observation keys, which
+entry overrides make the method that method, whether it starts from an expert) and its evaluation protocol.
+The runner (:mod:`sb3_a2d.experiments.runner`) and the report (:mod:`sb3_a2d.experiments.report`) read these
+tables; this module imports nothing but the standard library, so that figures and tables can use the data
+without the runner.
+"""
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+#: Hyperparameters whose values are observation keys: a family's ``key_map`` renames the keys in them too
+KEY_ARGUMENTS = ("expert_keys", "trainee_keys", "actor_keys", "critic_keys", "privileged_keys")
+
+
+@dataclass(frozen=True)
+class Method:
+    """One curve of a comparison.
+
+    :param label: Name in tables and figures
+    :param algo: rl-zoo algorithm whose ``zoo_configs`` entry holds the hyperparameters
+    :param observation_keys: Keys the env returns (renamed per env by :attr:`EnvConfig.key_map`)
+    :param hyperparams: Entry overrides (before rl-zoo's conversion) that make the method what it is
+    :param expert: Where a frozen or initial expert comes from: ``None``, ``"rl_mdp"`` (the RL (MDP) run of the
+        same env and seed saves it) or ``"privileged_driver"`` (the driving scenario's hand-coded driver,
+        behaviour-cloned into an SB3 policy in the run)
+    :param sees_state: Whether the evaluated policy sees the full state (its target is then the MDP optimum)
+    :param entry_keys: Keep only these keys of the converted entry (the rest take the algorithm's constructor
+        defaults); ``None`` keeps the whole entry
+    """
+
+    label: str
+    algo: str
+    observation_keys: tuple[str, ...]
+    hyperparams: dict[str, Any] = field(default_factory=dict)
+    expert: Optional[str] = None
+    sees_state: bool = False
+    entry_keys: Optional[tuple[str, ...]] = None
+
+    @property
+    def needs_expert(self) -> bool:
+        """Whether the method starts from the expert that the RL (MDP) run of its env and seed saves."""
+        return self.expert == "rl_mdp"
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """One env of a family.
+
+    :param env_id: Gymnasium id
+    :param return_range: Lowest and highest possible episode return (``None`` where the report does not use it)
+    :param key_map: Renames of the methods' observation keys on this env (e.g. the trainee's ``"view"`` is an
+        ``"image"`` on an RGB id)
+    :param requires: Distributions the env is simulated by, whose versions its results record
+    """
+
+    env_id: str
+    return_range: Optional[tuple[float, float]] = None
+    key_map: dict[str, str] = field(default_factory=dict)
+    requires: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Family:
+    """A suite of envs and methods run and reported together.
+
+    :param name: ``--suite`` name
+    :param envs: Short env name (``--env``, run folders) -> env
+    :param methods: Method name (``--methods``, run folders) -> method
+    :param groups: ``--methods`` shorthands
+    :param default_methods: ``--methods`` when none is given
+    :param eval_freq: Interactions between evaluations
+    :param eval_interactions: Env steps an evaluation stops after (``None``: it waits for its episodes)
+    :param eval_episodes: Episodes of an evaluation (at most, with ``eval_interactions``)
+    :param final_eval_episodes: Episodes of the final evaluation
+    :param balanced_eval: Whether every evaluation env contributes the same number of episodes (so that long
+        episodes are not under-represented); the paper's gridworld protocol counts the episodes that end first
+    :param expert_budget: Interactions of RL (MDP) after which its policy is saved as the expert of the methods
+        that start from one; ``None``: its whole budget
+    :param final_evaluation: ``"returns"`` (episode returns) or ``"driving"`` (the driving scenario's metrics on
+        seeded episodes as well)
+    :param report_metric: ``result.json`` key the report ranks methods by
+    """
+
+    name: str
+    envs: dict[str, EnvConfig]
+    methods: dict[str, Method]
+    groups: dict[str, tuple[str, ...]]
+    default_methods: str
+    eval_freq: int
+    eval_interactions: Optional[int]
+    eval_episodes: int
+    final_eval_episodes: int
+    balanced_eval: bool
+    expert_budget: Optional[int]
+    final_evaluation: str = "returns"
+    report_metric: str = "final_trainee_return"
+
+    def method_settings(self, method: str, env: str) -> tuple[tuple[str, ...], dict[str, Any]]:
+        """The observation keys and entry overrides of ``method`` on ``env``, with the env's key renames applied.
+
+        :param method: Method name
+        :param env: Short env name
+        :return: the keys the env returns and the overrides
+        """
+        key_map = self.envs[env].key_map
+        spec = self.methods[method]
+        keys = tuple(key_map.get(key, key) for key in spec.observation_keys)
+        hyperparams = {
+            name: [key_map.get(key, key) for key in value] if name in KEY_ARGUMENTS else value
+            for name, value in spec.hyperparams.items()
+        }
+        return keys, hyperparams
+
+    def expand_methods(self, names: str) -> list[str]:
+        """``"main,ail"`` -> method names, groups expanded, in order, without repeats.
+
+        :raises ValueError: naming the unknown methods and the choices
+        """
+        methods: list[str] = []
+        for name in names.split(","):
+            expanded = self.groups.get(name, (name,))
+            unknown = [method for method in expanded if method not in self.methods]
+            if unknown:
+                raise ValueError(
+                    f"Unknown method {unknown} in the {self.name} suite: choose from {list(self.methods)} "
+                    f"or a group {list(self.groups)}"
+                )
+            methods += [method for method in expanded if method not in methods]
+        return methods
+
+
+# ----- gridworld: the paper's Figs. 3-5 and appendix B -----
+
+_GRIDWORLD_METHODS: dict[str, Method] = {
+    "rl_mdp": Method("RL (MDP)", "ppo", ("state",), sees_state=True),
+    "rl_image": Method("RL (Image)", "ppo", ("image",)),
+    "rl_compact": Method("RL (Compact)", "ppo", ("compact",)),
+    "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "image"), {"actor_keys": ["image"], "critic_keys": ["state"]}),
+    "ail": Method("AIL", "a2d", ("state", "image"), {"trainee_keys": ["image"], "train_expert": False}, expert="rl_mdp"),
+    "pre_enc": Method(
+        "Pre-Enc", "asym_ppo", ("state", "image"), {"actor_keys": ["image"], "critic_keys": ["state"]}, expert="rl_mdp"
+    ),
+    "a2d_image": Method("A2D (Image)", "a2d", ("state", "image"), {"trainee_keys": ["image"]}),
+    "a2d_compact": Method("A2D (Compact)", "a2d", ("state", "compact"), {"trainee_keys": ["compact"]}),
+    "a2d_compact_q": Method("A2D (Compact, Q)", "a2d", ("state", "compact"), {"trainee_keys": ["compact"], "use_q": True}),
+}
+
+GRIDWORLD = Family(
+    name="gridworld",
+    envs={
+        name: EnvConfig(f"a2d_envs/{name}-v0")
+        for name in ("FrozenLake", "TigerDoor", "TigerDoor1", "TigerDoor2", "TigerDoor3")
+    },
+    methods=_GRIDWORLD_METHODS,
+    # main: the paper's Fig. 3
+    groups={
+        "main": ("rl_mdp", "rl_asym", "ail", "pre_enc", "rl_image", "a2d_image", "a2d_compact"),
+        "all": tuple(_GRIDWORLD_METHODS),
+    },
+    default_methods="main",
+    # The paper's protocol: the stochastic policy over at most 500 episodes or 2000 interactions
+    eval_freq=20_000,
+    eval_interactions=2000,
+    eval_episodes=500,
+    final_eval_episodes=2000,
+    balanced_eval=False,
+    # 60 iterations of 2048 interactions: where the RL (MDP) policy has converged on both gridworlds
+    expert_budget=122_880,
+)
+
+# ----- driving: the paper's Fig. 6, the occluded-pedestrian scenario -----
+
+_HIGHWAY = ("highway-env",)
+_DRIVING_METHODS: dict[str, Method] = {
+    "a2d": Method("A2D (image)", "a2d", ("state", "image")),
+    # The paper's AIL: the trainee imitates a frozen expert, here the hand-coded driver cloned into a policy
+    "ail": Method("AIL (image)", "a2d", ("state", "image"), {"train_expert": False}, expert="privileged_driver"),
+    # Not in the paper: A2D whose expert starts from that clone, to separate learning the MDP from adapting to
+    # the trainee when the budget is small
+    "a2d_pretrained": Method("A2D (image), expert from the clone", "a2d", ("state", "image"), expert="privileged_driver"),
+    "rl_mdp": Method("RL (MDP, state)", "ppo", ("state",), sees_state=True),
+    "rl_image": Method("RL (image)", "ppo", ("image",)),
+}
+
+DRIVING = Family(
+    name="driving",
+    envs={
+        "OccludedPedestrianDiscrete": EnvConfig("a2d_envs/OccludedPedestrianDiscrete-v0", requires=_HIGHWAY),
+        "OccludedPedestrian": EnvConfig("a2d_envs/OccludedPedestrian-v0", requires=_HIGHWAY),
+    },
+    methods=_DRIVING_METHODS,
+    groups={"paper": ("a2d", "ail", "rl_mdp", "rl_image"), "all": tuple(_DRIVING_METHODS)},
+    default_methods="all",
+    # The scenario is slow to simulate: few, short evaluations during training, the paper's metrics at the end
+    eval_freq=20_480,
+    eval_interactions=None,
+    eval_episodes=16,
+    final_eval_episodes=100,
+    balanced_eval=True,
+    expert_budget=None,
+    final_evaluation="driving",
+)
+
+# ----- external: MiniGrid and classic control through a2d_envs' wrappers -----
+
+#: The trainee's key on the symbolic ids is ``"view"``; on the RGB id the same role is an ``"image"``
+_RGB = {"view": "image"}
+_MINIGRID = ("minigrid",)
+#: Pendulum's reward is at least -(pi^2 + 0.1 * 8^2 + 0.001 * 2^2) per step, over its 200 steps
+PENDULUM_MIN_RETURN = -(3.141592653589793**2 + 0.1 * 8**2 + 0.001 * 2**2) * 200
+
+_EXTERNAL_METHODS: dict[str, Method] = {
+    "a2d": Method("A2D", "a2d", ("state", "view"), {"expert_keys": ["state"], "trainee_keys": ["view"]}),
+    # What a user gets without tuning: the entry's keys, rollout shape and (RGB) CNN, the constructor's defaults
+    "a2d_defaults": Method(
+        "A2D (constructor defaults)",
+        "a2d",
+        ("state", "view"),
+        {"expert_keys": ["state"], "trainee_keys": ["view"]},
+        entry_keys=("policy", "expert_keys", "trainee_keys", "n_steps", "policy_kwargs"),
+    ),
+    "ppo_view": Method("PPO (view)", "ppo", ("view",)),
+    "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "view"), {"actor_keys": ["view"], "critic_keys": ["state"]}),
+    "ail": Method(
+        "AIL",
+        "a2d",
+        ("state", "view"),
+        {"expert_keys": ["state"], "trainee_keys": ["view"], "train_expert": False},
+        expert="rl_mdp",
+    ),
+    "rl_mdp": Method("RL (MDP)", "ppo", ("state",), sees_state=True),
+}
+
+EXTERNAL = Family(
+    name="external",
+    envs={
+        "LavaGapS7-View3": EnvConfig("a2d_envs/MiniGrid-LavaGapS7-View3-v0", (0.0, 1.0), requires=_MINIGRID),
+        "LavaCrossingS9N1-View3": EnvConfig("a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0", (0.0, 1.0), requires=_MINIGRID),
+        "DoorKey-5x5-View3": EnvConfig("a2d_envs/MiniGrid-DoorKey-5x5-View3-v0", (0.0, 1.0), requires=_MINIGRID),
+        "LavaGapS7-RGB": EnvConfig("a2d_envs/MiniGrid-LavaGapS7-RGB-v0", (0.0, 1.0), key_map=_RGB, requires=_MINIGRID),
+        "MemoryS7-View3-Stack4": EnvConfig("a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0", (0.0, 1.0), requires=_MINIGRID),
+        "CartPole-HiddenVelocity": EnvConfig("a2d_envs/CartPole-HiddenVelocity-v0", (0.0, 500.0)),
+        "Pendulum-HiddenVelocity": EnvConfig("a2d_envs/Pendulum-HiddenVelocity-v0", (PENDULUM_MIN_RETURN, 0.0)),
+    },
+    methods=_EXTERNAL_METHODS,
+    groups={"all": tuple(_EXTERNAL_METHODS)},
+    default_methods="all",
+    # CartPole's episodes last up to 500 steps: evaluations wait for whole episodes instead of stopping after a
+    # number of interactions, and every env contributes equally
+    eval_freq=10_240,
+    eval_interactions=None,
+    eval_episodes=32,
+    final_eval_episodes=200,
+    balanced_eval=True,
+    # AIL imitates the expert RL (MDP) ends with, as the gridworld AIL imitates a converged one
+    expert_budget=None,
+)
+
+#: ``--suite`` -> family
+FAMILIES: dict[str, Family] = {family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL)}

@@ -1,0 +1,300 @@
+"""Tables and curves of a suite's runs, from their run folders.
+
+    python -m sb3_a2d.experiments report --suite external --results results/external --out results/external/report
+
+Every run's recorded hyperparameters are compared with what today's zoo entries resolve to for its method and
+``--set`` overrides; a run that differs (or records none, made before results recorded them) is *stale* and the
+report refuses it, naming the run and the differing keys, unless ``--allow-stale`` is passed: then stale runs
+are counted and marked in the tables. A run whose ``progress.csv`` is not the one its ``result.json`` describes
+is stale too.
+"""
+
+import argparse
+import hashlib
+import warnings
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+
+from sb3_a2d.experiments import storage
+from sb3_a2d.experiments.families import FAMILIES, Family
+
+#: Stale runs listed by name in the refusal (the rest are counted)
+LISTED_STALE = 20
+#: The share of the best final return a method must reach (interactions-to-target column)
+TARGET_SHARE = 0.9
+
+
+def method_of(folder: str) -> str:
+    """The method of a run folder's name (``method@key=value@...``)."""
+    return folder.split("@")[0]
+
+
+def _recorded_overrides(run: dict[str, Any]) -> list[tuple[str, Any]]:
+    spec = run["result"].get("spec", {})
+    return [tuple(pair) for pair in spec.get("overrides", [])]  # type: ignore[misc]
+
+
+def staleness(run: dict[str, Any], family: Family, today: dict[tuple, Any]) -> list[str]:
+    """Why a finished run is stale: nothing recorded, a progress file that is not the recorded one, or the
+    hyperparameter keys that differ from today's entries (empty if it is not stale).
+
+    :param run: A run as :func:`sb3_a2d.experiments.storage.read_runs` gives it
+    :param family: Its suite
+    :param today: Cache of today's resolved hyperparameters, by (env, method, overrides)
+    """
+    from sb3_a2d.experiments.runner import comparable, differing_hyperparams, resolve
+
+    result = run["result"]
+    if result is None:
+        return []
+    if "hyperparams" not in result or "provenance" not in result:
+        return ["no recorded hyperparameters or provenance (made before results recorded them)"]
+    digest = result.get("progress", {})
+    actual = hashlib.sha256((run["folder"] / storage.PROGRESS_FILE).read_bytes()).hexdigest()
+    if digest.get("sha256") != actual:
+        return ["progress.csv is not the one result.json records"]
+    method = method_of(run["method_folder"])
+    if run["env"] not in family.envs or method not in family.methods:
+        return [f"{run['env']}/{method} is not in the {family.name} suite"]
+    overrides = _recorded_overrides(run)
+    key = (run["env"], method, repr(overrides))
+    if key not in today:
+        today[key] = comparable(resolve(family.name, run["env"], method, overrides).record())
+    return differing_hyperparams(comparable(result), today[key])
+
+
+def check_stale(runs: list[dict[str, Any]], family: Family, allow_stale: bool) -> int:
+    """Mark every run's ``stale`` reasons; refuse stale runs unless ``allow_stale``.
+
+    :return: the number of stale runs
+    :raises SystemExit: naming the stale runs and what differs, if some are and ``allow_stale`` is off
+    """
+    today: dict[tuple, Any] = {}
+    stale = []
+    for run in runs:
+        run["stale"] = staleness(run, family, today)
+        if run["stale"]:
+            stale.append(run)
+    if stale and not allow_stale:
+        listed = "\n".join(f"  {run['folder']}: {', '.join(run['stale'])}" for run in stale[:LISTED_STALE])
+        more = f"\n  ... and {len(stale) - LISTED_STALE} more" if len(stale) > LISTED_STALE else ""
+        raise SystemExit(
+            f"{len(stale)} run(s) were made with other hyperparameters than today's zoo entries resolve to "
+            f"(differing keys listed):\n{listed}{more}\n"
+            "Rerun them (delete their folders first), or pass --allow-stale to report them marked as stale."
+        )
+    return len(stale)
+
+
+# ----- tables and curves shared by the driving and external suites -----
+
+
+def quartiles(values: Sequence[float], digits: int = 2) -> str:
+    """``median [25 %, 75 %]`` of ``values``, or ``—``."""
+    values = [value for value in values if value == value]  # NaN out
+    if not values:
+        return "—"
+    median, low, high = np.percentile(values, [50, 25, 75])
+    return f"{median:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def first_reaching(run: dict[str, Any], target: float, column: str = "trainee_return") -> Optional[float]:
+    """The interactions of the first evaluation of ``run`` at or above ``target``, or ``None``."""
+    for row in run["rows"]:
+        if row[column] >= target:
+            return row["interactions"]
+    return None
+
+
+def curves(runs: list[dict[str, Any]], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Interactions and the median and quartiles of ``column`` over seeds, row by row (the runs of one method
+    evaluate at the same interactions; curves end with the shortest run)."""
+    length = min(len(run["rows"]) for run in runs)
+    x = np.median([[row["interactions"] for row in run["rows"][:length]] for run in runs], axis=0)
+    values = np.array([[row[column] for row in run["rows"][:length]] for run in runs])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # columns without a finite value
+        return x, *np.nanpercentile(values, [50, 25, 75], axis=0)  # type: ignore[return-value]
+
+
+def plot_curves(
+    title: str, groups: dict[str, list[dict[str, Any]]], labels: dict[str, str], path: Path, band: Optional[tuple] = None
+) -> Path:
+    """One figure of the stochastic trainee's return against interactions, per method the median and the band
+    between the quartiles over seeds.
+
+    :param title: Figure title
+    :param groups: Method folder -> runs
+    :param labels: Method folder -> legend label
+    :param path: PNG file to write
+    :param band: The env's return range, drawn as the plot's limits where given
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for index, (folder, runs) in enumerate(sorted(groups.items())):
+        x, median, low, high = curves(runs, "trainee_return")
+        color = f"C{index % 10}"
+        ax.plot(x, median, color=color, marker=".", markersize=3, label=f"{labels[folder]} ({len(runs)})")
+        ax.fill_between(x, low, high, color=color, alpha=0.2)
+    if band is not None:
+        ax.set_ylim(band[0] - 0.02 * (band[1] - band[0]), band[1] + 0.02 * (band[1] - band[0]))
+    ax.set_xlabel("environment interactions")
+    ax.set_ylabel("return (stochastic policy)")
+    ax.set_title(f"{title}: median and quartiles over seeds (n)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def _label(family: Family, folder: str) -> str:
+    method, *overrides = folder.split("@")
+    label = family.methods[method].label if method in family.methods else method
+    return label + "".join(f", {override}" for override in overrides)
+
+
+def _stale_cell(runs: list[dict[str, Any]]) -> str:
+    count = sum(bool(run.get("stale")) for run in runs)
+    return f"{count}/{len(runs)}" if count else "—"
+
+
+def external_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The Markdown table of one external config: final return per method, interactions to 90 % of the best
+    final return of any method, and A2D minus PPO on the view as a fraction of the env's return range."""
+    low, high = family.envs[env].return_range or (float("nan"), float("nan"))
+    finals = {
+        folder: [run["result"][family.report_metric] for run in runs if run["result"] is not None]
+        for folder, runs in groups.items()
+    }
+    medians = {folder: float(np.median(values)) for folder, values in finals.items() if values}
+    best = max(medians.values()) if medians else float("nan")
+    target = low + TARGET_SHARE * (best - low)
+    lines = [
+        f"### {env} (`{family.envs[env].env_id}`, returns in [{low:g}, {high:g}])",
+        "",
+        f"| method | seeds | final return, median [25 %, 75 %] | per seed | interactions to {TARGET_SHARE * 100:.0f} % of the "
+        f"best final return ({target:.3g}), median | seeds reaching it | stale runs |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
+        finished = [run for run in runs if run["result"] is not None]
+        reached = [value for value in (first_reaching(run, target) for run in finished) if value is not None]
+        lines.append(
+            f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
+            f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
+            f"| {f'{np.median(reached):,.0f}' if reached else '—'} | {len(reached)}/{len(finished)} | {_stale_cell(runs)} |"
+        )
+    if "a2d" in medians and "ppo_view" in medians and high > low:
+        gap = (medians["a2d"] - medians["ppo_view"]) / (high - low)
+        lines += ["", f"A2D − PPO (view), medians: {gap:+.3f} of the return range."]
+    return lines + [""]
+
+
+#: Driving metrics of the table: ``result.json``'s ``driving`` block, (evaluation, key, column title)
+DRIVING_COLUMNS = (
+    ("deterministic", "return", "return"),
+    ("deterministic", "waypoints_pct", "% waypoints"),
+    ("deterministic", "child_collision_pct", "% child collisions"),
+    ("deterministic", "route_completion_pct", "% routes completed"),
+    ("stochastic", "child_collision_pct", "% child collisions (stochastic)"),
+)
+
+
+def driving_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The Markdown table of one driving variant: the paper's metrics, median [25 %, 75 %] over seeds."""
+    lines = [
+        f"### {env} (`{family.envs[env].env_id}`)",
+        "",
+        "| method | seeds | " + " | ".join(title for _, _, title in DRIVING_COLUMNS) + " | stale runs |",
+        "|---|---|" + "---|" * len(DRIVING_COLUMNS) + "---|",
+    ]
+    for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
+        finished = [run["result"] for run in runs if run["result"] is not None and "driving" in run["result"]]
+        cells = [quartiles([result["driving"][mode][key] for result in finished], 1) for mode, key, _ in DRIVING_COLUMNS]
+        lines.append(f"| {_label(family, folder)} | {len(finished)} | " + " | ".join(cells) + f" | {_stale_cell(runs)} |")
+    return lines + [""]
+
+
+def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, command: str) -> list[Path]:
+    """The table (``<suite>.md``) and one figure per env (``<suite>_<env>.png``) of the driving or external suite.
+
+    :return: the files written
+    """
+    by_env: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
+    for run in runs:
+        by_env[run["env"]][run["method_folder"]].append(run)
+    metric = "the stochastic trainee's return" if family.report_metric == "final_trainee_return" else family.report_metric
+    experts = any(method.needs_expert for method in family.methods.values())
+    lines = [
+        f"# The {family.name} suite",
+        "",
+        f"Written by `{command}`. Final return: {metric} (the deployed policy) over each run's final evaluation "
+        "episodes. Curves and interactions: the evaluations during training"
+        + ("; AIL's interactions include those of its RL (MDP) expert." if experts else ".")
+        + (" Driving metrics: the deterministic policy unless marked." if family.final_evaluation == "driving" else ""),
+        "",
+    ]
+    stale = sum(bool(run.get("stale")) for run in runs)
+    if stale:
+        lines += [f"**{stale} run(s) are stale** (other hyperparameters than today's entries; `stale runs` counts them).", ""]
+    files = []
+    for env in sorted(by_env):
+        groups = {folder: list(method_runs) for folder, method_runs in by_env[env].items()}
+        table = driving_table if family.final_evaluation == "driving" else external_table
+        lines += table(family, env, groups)
+        labels = {folder: _label(family, folder) for folder in groups}
+        figure = plot_curves(env, groups, labels, out / f"{family.name}_{env}.png", family.envs[env].return_range)
+        lines += [f"![{figure.stem}]({figure.name})", ""]
+        files.append(figure)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{family.name}.md").write_text("\n".join(lines))
+    return [*files, out / f"{family.name}.md"]
+
+
+def report_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m sb3_a2d.experiments report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--suite", default="gridworld", choices=list(FAMILIES))
+    parser.add_argument("--results", type=Path, default=None, help="results root (default: results/<suite>)")
+    parser.add_argument("--out", type=Path, default=None, help="where the report goes (default: <results>/report)")
+    parser.add_argument(
+        "--unfinished", action="store_true", help="also draw runs still in progress (each curve ends with its shortest run)"
+    )
+    parser.add_argument("--allow-stale", action="store_true", help="report stale runs too, marked as such")
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> list[Path]:
+    """``python -m sb3_a2d.experiments report ...``: check the runs, write the tables and figures.
+
+    :return: the files written
+    """
+    args = report_parser().parse_args(argv)
+    family = FAMILIES[args.suite]
+    results = args.results if args.results is not None else Path("results") / family.name
+    out = args.out if args.out is not None else results / "report"
+    runs = storage.read_runs(results, unfinished=args.unfinished)
+    if not runs:
+        hint = "" if args.unfinished else " (finished runs have a result.json; --unfinished draws runs in progress)"
+        raise SystemExit(f"No runs under {results}: expected <env>/<method>/seed_<n>/progress.csv files{hint}")
+    check_stale(runs, family, args.allow_stale)
+    command = f"python -m sb3_a2d.experiments report --suite {family.name}"
+    if family.name == "gridworld":
+        from sb3_a2d.experiments.plots import group_runs, write_report
+
+        files = write_report(group_runs(runs), out, command)
+    else:
+        files = write_suite_report(family, runs, out, command)
+    print(f"Wrote {', '.join(str(path) for path in files)}")
+    return files
