@@ -9,7 +9,7 @@
 
 import sys
 from collections.abc import Sequence
-from typing import Optional
+from typing import Any, Optional
 
 USAGE = (
     "usage: python -m sb3_a2d.experiments {run,report} [options]\n"
@@ -19,22 +19,23 @@ USAGE = (
 )
 
 
-def main(argv: Optional[Sequence[str]] = None) -> None:
+def main(argv: Optional[Sequence[str]] = None) -> Any:
     """Dispatch ``run`` and ``report``.
 
     :param argv: The arguments (default: ``sys.argv[1:]``)
+    :return: what the command returns: ``run`` the counts of :func:`sb3_a2d.experiments.runner.run_all`,
+        ``report`` the files it wrote
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] not in ("run", "report"):
         if argv and argv[0] in ("-h", "--help"):
             print(USAGE)
-            return
+            return None
         raise SystemExit(f"{USAGE}\nexpected run or report, got {argv[0] if argv else 'nothing'}")
     if argv[0] == "run":
         from sb3_a2d.experiments.runner import main as run_main
 
-        run_main(argv[1:])
-    else:
-        from sb3_a2d.experiments.report import main as report_main
+        return run_main(argv[1:])
+    from sb3_a2d.experiments.report import main as report_main
 
-        report_main(argv[1:])
+    return report_main(argv[1:])
