@@ -1,12 +1,14 @@
-"""Running a benchmark's independent runs, in this process or in parallel worker processes."""
+"""Running a benchmark's independent runs, in this process or in worker processes that die with it."""
 
-from concurrent.futures import ProcessPoolExecutor
+import json
+import os
 from typing import Any, Callable, Sequence
 
 
 def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, record: Callable[[dict], Any]) -> None:
     """Call ``run(*job)`` for every job and hand each result to ``record`` in job order (so that a resumable
-    results file grows as runs finish); ``workers > 1`` runs them in that many processes.
+    results file grows as runs finish); ``workers > 1`` runs them in that many processes, which die with this one
+    however it dies (:class:`sb3_a2d.experiments.backends.LocalProcessBackend`).
 
     :param run: A module-level function (worker processes must be able to import it)
     :param jobs: Its argument tuples
@@ -17,16 +19,21 @@ def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, reco
         for job in jobs:
             record(run(*job))
         return
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for future in [pool.submit(run, *job) for job in jobs]:
-            record(future.result())
+    from sb3_a2d.experiments.backends import LocalProcessBackend
+
+    backend = LocalProcessBackend(workers)
+    try:
+        handles = [backend.submit(run, *job) for job in jobs]
+        for handle in handles:
+            record(handle.result())
+    except BaseException:
+        backend.close(cancel=True)
+        raise
+    backend.close()
 
 
 def read_rows(path: str) -> list[dict]:
     """The runs recorded so far in a JSON-lines results file (none if it does not exist yet)."""
-    import json
-    import os
-
     if not os.path.exists(path):
         return []
     with open(path) as file:
