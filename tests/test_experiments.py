@@ -35,6 +35,15 @@ TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "-
 TINY += ["--final-eval-episodes", "20", "--set", "n_epochs=2"]
 
 
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    # As the runner trains: on 2 busy cores, a second torch thread makes small fits many times slower
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(threads)
+
+
 def read_progress(folder):
     with open(folder / "progress.csv") as file:
         return list(csv.DictReader(file))
@@ -139,7 +148,10 @@ def test_table_states_the_papers_claim(env, folder, claim):
             ["run", "--methods", "rl_image,a2d_compact", "--set", "expert_divergence_coef=5"],
             "argument their algorithm does not have \\(expert_divergence_coef to rl_image\\).*--methods a2d_compact",
         ),
-        (["run", "--methods", "a2d_compact", "--set", "n_envs=4", "beta_dcay=0.5"], "beta_dcay to a2d_compact.*check the name"),
+        (
+            ["run", "--methods", "a2d_compact", "--set", "n_envs=4", "beta_dcay=0.5"],
+            "beta_dcay to a2d_compact.*check the name",
+        ),
         (["report", "--results", "/nonexistent"], "No runs under /nonexistent"),
         (["train"], "expected run or report, got train"),
     ],
@@ -198,10 +210,13 @@ def test_external_suite_is_built_from_the_zoo_entries():
         for resolved in entries.values():
             assert resolved.config.n_envs == 8 and resolved.hyperparams["n_steps"] == 256
         # A2D with the constructor's defaults: the entry's keys, rollout shape and (RGB) CNN, nothing else
-        assert set(entries["a2d_defaults"].hyperparams) <= {"policy", "expert_keys", "trainee_keys", "n_steps", "policy_kwargs"}
+        kept = {"policy", "expert_keys", "trainee_keys", "n_steps", "policy_kwargs"}
+        assert set(entries["a2d_defaults"].hyperparams) <= kept
         if view == "image":
-            trainee = entries["a2d"].hyperparams["policy_kwargs"]["trainee_kwargs"]
-            assert trainee["features_extractor_kwargs"] == {"patch_size": 12}
+            # The small CNN with one 12-px cell per patch, kept with the constructor's defaults too
+            for method in ("a2d", "a2d_defaults", "ppo_view", "rl_asym"):
+                policy_kwargs = json.dumps(jsonable(entries[method].hyperparams["policy_kwargs"]))
+                assert "SmallCNNCombinedExtractor" in policy_kwargs and '"patch_size": 12' in policy_kwargs
             assert entries["a2d_defaults"].hyperparams["policy_kwargs"] == entries["a2d"].hyperparams["policy_kwargs"]
 
 
@@ -272,7 +287,7 @@ def test_clone_fits_a_rule():
     space = spaces.Dict({"state": spaces.Box(-1, 1, (2,), dtype=np.float32)})
     states = np.random.default_rng(0).uniform(-1, 1, (512, 2)).astype(np.float32)
     labels = (states[:, 0] > states[:, 1]).astype(int)
-    policy, accuracy = clone_into_policy(space, spaces.Discrete(2), states, labels, seed=0, epochs=30, batch_size=64)
+    policy, accuracy = clone_into_policy(space, spaces.Discrete(2), states, labels, seed=0, epochs=10, batch_size=64)
     assert accuracy > 0.95
     with pytest.raises(ValueError, match="as many labels as states"):
         clone_into_policy(space, spaces.Discrete(2), states, labels[:3], seed=0, epochs=1, batch_size=64)

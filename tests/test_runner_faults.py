@@ -1,8 +1,8 @@
 """The experiment runner under faults: concurrent commands, kills (of the command, in the commit window),
 leftovers of killed attempts, stale experts, nonsensical numbers; provenance; the report's refusal of stale runs.
 
-The subprocess tests start their commands in a new session (their own process group), so that what they started
-can be found, and cleaned up if a test fails, by that group alone.
+The subprocess tests start each command in a process group of its own, so that what it started can be found, and
+cleaned up if a test fails, by that group alone.
 """
 
 import hashlib
@@ -121,7 +121,8 @@ def fake_commit(spec: RunSpec) -> None:
 
 
 def tiny_specs(out: Path, methods: str = "rl_compact", seeds: int = 1) -> list[RunSpec]:
-    args = runner.run_parser().parse_args(["--env", "TigerDoor", "--methods", methods, "--seeds", str(seeds), "--out", str(out), *TINY])
+    argv = ["--env", "TigerDoor", "--methods", methods, "--seeds", str(seeds), "--out", str(out), *TINY]
+    args = runner.run_parser().parse_args(argv)
     return plan_runs(args)
 
 

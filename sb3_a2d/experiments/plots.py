@@ -38,7 +38,7 @@ PAPER = {
 }
 #: Tiger Door 1 without the trainee's Q function: the paper's failure case
 PAPER_OVERRIDES = {("TigerDoor1", "a2d_compact"): "fails (≈ −42) without use_q"}
-#: A run has reached its optimum when its stochastic return is within this of it (the issue's 3.7 / 1.7)
+#: A run has reached its optimum when its stochastic return is within this of it (the learning targets' margin)
 TOLERANCE = 0.3
 
 

@@ -111,10 +111,13 @@ class RunSpec:
             if getattr(self, name) is not None:
                 positive[name] = getattr(self, name)
         refused = {name: value for name, value in positive.items() if not isinstance(value, int) or value < 1}
-        if refused or self.seed < 0:
-            listed = ", ".join(f"{name}={value!r}" for name, value in {**refused, **({"seed": self.seed} if self.seed < 0 else {})}.items())
+        if self.seed < 0:
+            refused["seed"] = self.seed
+        if refused:
+            listed = ", ".join(f"{name}={value!r}" for name, value in refused.items())
             raise ValueError(f"RunSpec needs positive integers (a seed of at least 0), got {listed}")
-        if self.suite not in FAMILIES or self.method not in FAMILIES[self.suite].methods or self.env not in FAMILIES[self.suite].envs:
+        family = FAMILIES.get(self.suite)
+        if family is None or self.method not in family.methods or self.env not in family.envs:
             raise ValueError(f"RunSpec: no method {self.method!r} or env {self.env!r} in the suite {self.suite!r}")
 
     @property
@@ -448,7 +451,11 @@ def build_model(spec: RunSpec, resolved: Resolved, partial: Path) -> tuple[Any, 
         expert, accuracy, samples = clone_privileged_driver(config.env_id, spec.seed)
         extra["expert_clone"] = {"accuracy": accuracy, "samples": samples, "seconds": round(time.perf_counter() - start, 1)}
         scores = evaluate_driving(
-            lambda obs, det: expert.predict(obs, deterministic=det)[0], config.env_id, ("state",), spec.final_eval_episodes, True
+            lambda obs, det: expert.predict(obs, deterministic=det)[0],
+            config.env_id,
+            ("state",),
+            spec.final_eval_episodes,
+            True,
         )
         extra.update({f"clone_{name}": value for name, value in scores.items()})
         run_arguments["expert"] = expert
@@ -556,7 +563,10 @@ def train(spec: RunSpec, expert_only: bool = False) -> dict[str, Any]:
     """
     import torch as th
 
+    from sb3_a2d.experiments.provenance import git_state
+
     th.set_num_threads(1)
+    git_state()  # the commit of the code this process imported, before a later commit can move it
     started_at = datetime.now(timezone.utc).isoformat(timespec="seconds")
     start = time.perf_counter()
     if spec.budget is None:
@@ -881,7 +891,9 @@ def run_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--budget",
-        type=_bounded_int(1, "pass the interactions per run, e.g. --budget 200000, or leave it out for the entries' n_timesteps"),
+        type=_bounded_int(
+            1, "pass the interactions per run, e.g. --budget 200000, or leave it out for the entries' n_timesteps"
+        ),
         default=None,
         help="interactions per run, the same for every method (default: the largest n_timesteps of the env's entries)",
     )
