@@ -330,6 +330,7 @@ def test_committed_results_are_reported_only_as_stale(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds the command's processes through /proc")
 def test_sigkill_of_the_command_kills_its_workers_and_a_rerun_finishes(tmp_path):
     out = tmp_path / "results"
     log = tmp_path / "command.log"
