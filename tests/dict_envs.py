@@ -59,3 +59,47 @@ class TargetReachEnv(gym.Env):
         terminated = abs(self.position - self.target) < 0.1
         truncated = self.steps >= self.max_steps
         return self._obs(), reward, terminated, truncated, {}
+
+
+class SparseCorridorEnv(gym.Env):
+    """A corridor of ``length`` cells with MiniGrid's sparse reward, for a learning test on a [0, 1] reward.
+
+    The agent starts at the left end and must reach the right end (actions: left, right); reaching it pays
+    ``1 - 0.9 t / max_steps`` (MiniGrid's reward) and ends the episode, every other step pays 0. ``state`` is the
+    position one-hot (the privileged key), ``view`` says only whether each neighbour is a wall and whether the goal
+    is next to the agent, so the trainee must act from local cues: going right whatever it sees is optimal.
+    """
+
+    def __init__(self, length: int = 8, max_steps: int = 30) -> None:
+        self.length = length
+        self.max_steps = max_steps
+        self.observation_space = spaces.Dict(
+            {
+                "state": spaces.Box(0.0, 1.0, (length,), dtype=np.float32),
+                "view": spaces.Box(0.0, 1.0, (3,), dtype=np.float32),
+            }
+        )
+        self.action_space = spaces.Discrete(2)
+        self.position = 0
+        self.steps = 0
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        state = np.zeros(self.length, dtype=np.float32)
+        state[self.position] = 1.0
+        view = np.array(
+            [self.position == 0, self.position == self.length - 1, self.position == self.length - 2], dtype=np.float32
+        )
+        return {"state": state, "view": view}
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        self.position = 0
+        self.steps = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        self.position = int(np.clip(self.position + (1 if int(action) == 1 else -1), 0, self.length - 1))
+        self.steps += 1
+        terminated = self.position == self.length - 1
+        reward = 1.0 - 0.9 * self.steps / self.max_steps if terminated else 0.0
+        return self._obs(), reward, terminated, self.steps >= self.max_steps and not terminated, {}

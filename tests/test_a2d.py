@@ -18,7 +18,7 @@ from sb3_a2d import A2D
 from sb3_a2d.a2d.a2d import mixture_log_prob
 from sb3_a2d.common.asymmetric.buffers import ImitationBuffer
 from sb3_a2d.common.asymmetric.policies import actor_parameters
-from tests.dict_envs import TargetReachEnv
+from tests.dict_envs import SparseCorridorEnv, TargetReachEnv
 
 COMPACT = dict(trainee_keys=("compact",), n_steps=64, batch_size=32, n_epochs=2, imitation_buffer_size=256)
 
@@ -38,6 +38,7 @@ def fresh_rollout(model: A2D) -> None:
     """Fill the rollout buffer and D with one iteration's data, without training."""
     _, callback = model._setup_learn(model.n_steps * model.n_envs, None)
     assert model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
+    model.update_return_scale()  # as refine_expert does first
 
 
 # ----- the estimator -----
@@ -82,7 +83,7 @@ def test_gradient_identity(expert_update):
     batch_weights = np.exp(batch.expert_log_prob.numpy() - batch.old_log_prob.numpy())
     np.testing.assert_allclose(np.sort(batch_weights), np.sort(weights), rtol=1e-5)
     raw = batch.advantages.numpy().astype(np.float64)
-    normalized = (raw - raw.mean()) / (max(raw.std(ddof=1), model.advantage_std_floor) + 1e-8)
+    normalized = (raw - raw.mean()) / (max(raw.std(ddof=1), model.advantage_std_floor()) + 1e-8)
     coefficients = th.as_tensor(batch_weights * normalized, dtype=th.float32)
     n = len(coefficients)
     by_hand = [th.zeros_like(param) for param in params]
@@ -162,7 +163,7 @@ def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(expert_update):
     assert unchanged == pytest.approx(before, rel=1e-4)
     before, pulled = divergence_after_refine(5.0)
     # PPO takes n_epochs of minibatch steps; TRPO one step inside its KL trust region of 0.01
-    assert pulled < (0.9 if expert_update == "ppo" else 0.99) * before
+    assert pulled < (0.95 if expert_update == "ppo" else 0.99) * before
 
 
 def test_ppo_at_beta_one_is_ppo():
@@ -174,7 +175,7 @@ def test_ppo_at_beta_one_is_ppo():
         expert_update="ppo",
         beta=1.0,
         beta_decay=1.0,
-        advantage_std_floor=0.0,
+        relative_advantage_std_floor=0.0,
         seed=0,
         **COMPACT,
     )
@@ -210,6 +211,102 @@ def test_trpo_step_respects_trust_region():
     kl = (before * (before.log() - after.log())).sum(-1).mean().item()
     assert 0.0 < kl < 0.005 * 1.01
     assert model.logger.name_to_value["train/is_line_search_success"] == 1.0
+
+
+class ScaledReward(gym.RewardWrapper):
+    def __init__(self, env, scale: float) -> None:
+        super().__init__(env)
+        self.scale = scale
+
+    def reward(self, reward: float) -> float:
+        return self.scale * reward
+
+
+@pytest.mark.parametrize("scale", [0.01, 100.0])
+def test_advantage_floor_is_scale_free(scale):
+    """The expert's loss is the same whatever the reward's scale, with the floor binding: it is relative."""
+
+    def loss_with(reward_scale: float) -> tuple[float, float, float]:
+        model = A2D(
+            "MultiInputPolicy",
+            ScaledReward(tiger_door(), reward_scale),
+            relative_advantage_std_floor=10.0,
+            beta=0.3,  # importance weights != 1, so that the loss is not the mean of centred advantages, 0
+            seed=0,
+            **COMPACT,
+        )
+        sharpen(model.expert)
+        with th.no_grad():  # V = 0 exactly, so that advantages and returns scale with the reward
+            for policy in (model.expert, model.trainee):
+                policy.value_net.weight.zero_()
+                policy.value_net.bias.zero_()
+        fresh_rollout(model)
+        batch = next(model.rollout_buffer.get(batch_size=None))
+        with th.no_grad():
+            log_prob = model.expert.get_distribution(model.policy.expert_observation(batch.observations)).log_prob(
+                batch.actions.long().flatten()
+            )
+            loss, _ = model.expert_policy_loss(batch, log_prob)
+        return loss.item(), batch.advantages.std().item(), model.advantage_std_floor()
+
+    loss, std, floor = loss_with(1.0)
+    assert floor > std > 0  # the floor binds
+    scaled_loss, scaled_std, scaled_floor = loss_with(scale)
+    assert scaled_std == pytest.approx(scale * std, rel=1e-4) and scaled_floor == pytest.approx(scale * floor, rel=1e-4)
+    assert scaled_loss == pytest.approx(loss, rel=1e-4) and abs(loss) > 1e-4
+
+
+def test_trpo_step_with_divergence_is_accepted():
+    """With the divergence in the objective, a weak advantage signal still gives an accepted TRPO step: the step is
+    no longer than the quadratic model's maximum, so the divergence it loses never outweighs the gain."""
+    model = A2D(
+        "MultiInputPolicy",
+        tiger_door(),
+        expert_update="trpo",
+        expert_divergence_coef=5.0,
+        normalize_advantage=False,
+        ent_coef=0.0,
+        beta=0.0,
+        seed=0,
+        **COMPACT,
+    )
+    fresh_rollout(model)  # expert and trainee both near uniform: F ~ 0, as at the start of training
+    model.rollout_buffer.advantages *= 1e-5 / np.abs(model.rollout_buffer.advantages).max()
+    model.refine_expert()
+    assert "train/is_line_search_success" in model.logger.name_to_value
+    assert model.logger.name_to_value["train/is_line_search_success"] == 1.0
+    assert model.logger.name_to_value["train/kl_divergence_loss"] > 0.0
+
+
+def test_learns_a_sparse_unit_reward_like_ppo():
+    """On a [0, 1] sparse reward that PPO on the trainee's view learns in a few thousand steps, so does A2D with its
+    defaults (reward-scale-dependent defaults, or a TRPO step along noise, made its expert stall or collapse)."""
+
+    class ViewOnly(gym.ObservationWrapper):
+        def __init__(self, env) -> None:
+            super().__init__(env)
+            self.observation_space = gym.spaces.Dict({"view": env.observation_space["view"]})
+
+        def observation(self, observation):
+            return {"view": observation["view"]}
+
+    def mean_return(model, n_episodes: int = 50) -> float:
+        env, returns = SparseCorridorEnv(), []
+        for episode in range(n_episodes):
+            observation, _ = env.reset(seed=episode)
+            done, total = False, 0.0
+            while not done:
+                action, _ = model.predict({"view": observation["view"]}, deterministic=False)
+                observation, reward, terminated, truncated, _ = env.step(action)
+                total, done = total + reward, terminated or truncated
+            returns.append(total)
+        return float(np.mean(returns))
+
+    ppo = PPO("MultiInputPolicy", make_vec_env(lambda: ViewOnly(SparseCorridorEnv()), n_envs=4, seed=0), n_steps=128, seed=0)
+    a2d = A2D("MultiInputPolicy", make_vec_env(SparseCorridorEnv, n_envs=4, seed=0), trainee_keys=("view",), n_steps=128, seed=0)
+    ppo_return = mean_return(ppo.learn(4096))
+    assert ppo_return > 0.7  # optimal: 1 - 0.9 * 7 / 30 = 0.79
+    assert mean_return(a2d.learn(4096)) >= ppo_return - 0.1  # within 10 % of the reward's range
 
 
 def test_importance_weights_are_truncated():
@@ -332,7 +429,10 @@ def test_trainee_never_reads_privileged_keys():
     model = A2D("MultiInputPolicy", tiger_door(), seed=0, **COMPACT)
     model.learn(128)
     assert list(model.trainee.observation_space.spaces) == ["compact"]
-    assert list(model.expert.observation_space.spaces) == ["state"]
+    # The expert reads the privileged state and, by default, the trainee's keys too
+    assert sorted(model.expert.observation_space.spaces) == ["compact", "state"]
+    paper_expert = A2D("MultiInputPolicy", tiger_door(), expert_reads_trainee_keys=False, seed=0, **COMPACT)
+    assert list(paper_expert.expert.observation_space.spaces) == ["state"]
     env = tiger_door()
     obs, _ = env.reset(seed=0)
     tensor = obs_as_tensor({key: value[None] for key, value in obs.items()}, model.device)
@@ -540,7 +640,7 @@ def test_bad_input():
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
         A2D("MultiInputPolicy", env, trainee_keys=("compact",), n_steps=64, batch_size=48)
     other = A2D("MultiInputPolicy", gym.make("a2d_envs/FrozenLake-v0", observation_keys=("state", "compact")), **COMPACT)
-    with pytest.raises(ValueError, match="does not match the expert keys"):
+    with pytest.raises(ValueError, match="does not match the space of the keys the expert reads"):
         A2D("MultiInputPolicy", env, train_expert=False, expert=other.expert, **COMPACT)
     model = A2D("MultiInputPolicy", env, **COMPACT)
     with pytest.raises(ValueError, match="missing from the observation"):

@@ -143,21 +143,40 @@ def test_default_config_file():
 @pytest.mark.parametrize("algo,env_id", yaml_entries())
 def test_every_yaml_entry_builds(algo, env_id):
     register_zoo_algorithms()
+    if env_id in a2d_envs.EXTERNAL_IDS:
+        pytest.importorskip("minigrid") if "MiniGrid" in env_id else None
     config = load_zoo_config(algo, env_id)
     env = config.make_vec_env(n_envs=1)
     model = rl_zoo3.ALGOS[algo](env=env, seed=0, device="cpu", **config.hyperparams)
     obs = env.reset()
-    assert obs["image"].dtype == np.uint8  # never normalised
     action, _ = model.predict(obs)
     assert env.action_space.contains(action[0])
+    trainee_key = "image" if "image" in env.observation_space.spaces else "view"
+    if trainee_key == "image":
+        assert obs["image"].dtype == np.uint8  # never normalised
+    if env_id in a2d_envs.EXTERNAL_IDS:
+        # Only what is specific to the env: A2D's own settings are the constructor's defaults
+        if algo == "a2d":
+            assert list(model.trainee.observation_space.spaces) == [trainee_key]
+            assert sorted(model.expert.observation_space.spaces) == sorted(["state", trainee_key])
+            assert model.expert_update == "ppo" and model.expert_divergence_coef == 1.0
+        elif algo == "asym_ppo":
+            assert model.actor_keys == (trainee_key,) and model.critic_keys == ("state",)
+        else:
+            assert list(model.observation_space.spaces) == [trainee_key]
+        if trainee_key == "image":
+            extractor = model.trainee.features_extractor if algo == "a2d" else model.policy.pi_features_extractor
+            assert isinstance(extractor, SmallCNNCombinedExtractor)
+        return
     # Every policy that reads the image does so through the small CNN
     if algo == "a2d":
         assert list(model.trainee.observation_space.spaces) == ["image"]
+        # The state shows everything the image does: the expert reads it alone
         assert list(model.expert.observation_space.spaces) == ["state"]
         assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
-        assert not model.use_q  # with the divergence term Tiger Door 1 needs no Q function (measured)
+        assert not model.use_q  # with the divergence term Tiger Door 1 needs no Q function
         assert model.expert_divergence_coef == 1.0  # keeps the expert where the trainee can follow it
-        # TRPO for the gridworlds, PPO for driving: the updates the entries were measured with
+        # TRPO, the paper's update, for the gridworlds; the default, PPO, for driving
         assert model.expert_update == ("ppo" if "OccludedPedestrian" in env_id else "trpo")
     elif algo == "asym_ppo":
         assert model.actor_keys == ("image",) and model.critic_keys == ("state",)
@@ -171,7 +190,7 @@ def test_every_env_has_an_entry_for_every_algorithm():
     for algo in ("a2d", "ppo", "asym_ppo"):
         assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS) | set(
             a2d_envs.DRIVING_IDS
-        )
+        ) | set(a2d_envs.EXTERNAL_IDS)
 
 
 def test_normalization_never_touches_images():

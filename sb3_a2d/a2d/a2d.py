@@ -86,12 +86,21 @@ class A2D(OnPolicyAlgorithm):
 
     :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
     :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
-    :param expert_keys: Observation keys the expert reads (privileged information allowed)
+    :param expert_keys: Privileged observation keys the expert reads (e.g. the simulator's state)
     :param trainee_keys: Observation keys the trainee reads (what is available at deployment)
     :param privileged_keys: Keys the trainee must never read; defaults to the expert keys
-    :param expert_update: ``"trpo"`` (default, the paper's choice for the gridworlds: one natural-gradient step in
-        a KL trust region of ``trust_region_kl``, with the value functions fitted by minibatches) or ``"ppo"``
-        (clipped surrogate, ``n_epochs`` x minibatches; the paper's choice for driving)
+    :param expert_reads_trainee_keys: Whether the expert also reads the trainee's keys, pi_theta(a | s, b). Then
+        every policy the trainee can represent is one the expert can represent, and the expert learns on the
+        trainee's view of the world (an egocentric view, say) as well as on the privileged state: an expert on the
+        privileged keys alone learns no faster than RL on those keys, which can be far slower than RL on the
+        deployable view. ``False`` is the paper's expert pi_theta(a | s); it saves the expert a features extractor
+        for the trainee's keys where the state already holds everything they show
+    :param expert_update: ``"ppo"`` (default: the clipped surrogate, ``n_epochs`` x minibatches; the paper's
+        choice for driving) or ``"trpo"`` (the paper's choice for the gridworlds: one natural-gradient step in a KL
+        trust region of ``trust_region_kl``, with the value functions fitted by minibatches). A TRPO step always
+        has the trust region's size, so before the first reward is seen it moves the expert by that much along
+        noise at every iteration, and can make it deterministic before it has explored; PPO's step shrinks with
+        the signal
     :param beta: Initial mixing coefficient: the probability that the expert acts at each step; or a callable
         ``iteration -> beta`` (iteration counted from 0)
     :param beta_decay: beta is multiplied by this after every iteration (ignored for a callable ``beta``)
@@ -111,22 +120,28 @@ class A2D(OnPolicyAlgorithm):
     :param gae_lambda: GAE lambda; lower values reduce the bias of the asymmetric gradient (paper appendix)
     :param clip_range: PPO clipping parameter (float or schedule)
     :param normalize_advantage: Whether to normalize the advantages (before importance weighting)
-    :param advantage_std_floor: Lower bound of the standard deviation used to normalize advantages: once the
-        returns are nearly constant, normalizing by a tiny std blows noise up into full-size policy steps
+    :param relative_advantage_std_floor: Lower bound of the standard deviation used to normalize advantages, as a
+        fraction of the largest standard deviation of the returns seen in a rollout so far: once the returns are
+        nearly constant, normalizing by a tiny std blows noise up into full-size policy steps. Relative, so that
+        it means the same whatever the scale of the reward (until the first non-constant returns it is 0, and
+        advantages are normalized as PPO normalizes them)
     :param max_importance_weight: If set, truncate the importance weights pi_theta_old / pi_beta at this value
     :param expert_divergence_coef: Weight of the divergence F = KL(pi_theta(.|s) || pi_psi(.|b)) on the rollout in
         the expert's loss; 0 is the paper's update. GAE advantages carry what the expert knows of the hidden state
         (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the trainee cannot
         represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the expert knows it
-        holds). This term keeps the expert where the trainee can follow it. The default, 5.0, is the value with
-        which the other defaults solved both gridworlds on every seed measured (README, "Measured so far")
+        holds). This term keeps the expert where the trainee can follow it. It is measured in nats, and the
+        advantages are normalized, so its weight does not depend on the reward's scale
     :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
         or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
         a sharp policy at the end: the stochastic trainee is what gets evaluated)
     :param vf_coef: Value function coefficient in the expert's loss
     :param max_grad_norm: Maximum gradient norm of every update
     :param target_kl: PPO only: stop the expert's epochs early when the approximate KL exceeds 1.5 x this
-    :param trust_region_kl: TRPO only: the KL trust region of the expert's step
+    :param trust_region_kl: TRPO only: the KL trust region of the expert's step. With
+        ``expert_divergence_coef`` > 0 the step is also no longer than the one that maximises the objective's
+        quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust region's edge
+        would lose more divergence than it gains, and the line search could reject every shortening of it
     :param cg_max_steps: TRPO only: conjugate gradient iterations
     :param cg_damping: TRPO only: damping of the Fisher-vector product
     :param line_search_shrinking_factor: TRPO only: step shrinking factor of the line search
@@ -157,7 +172,8 @@ class A2D(OnPolicyAlgorithm):
         expert_keys: Sequence[str] = ("state",),
         trainee_keys: Sequence[str] = ("image",),
         privileged_keys: Optional[Sequence[str]] = None,
-        expert_update: str = "trpo",
+        expert_reads_trainee_keys: bool = True,
+        expert_update: str = "ppo",
         beta: Union[float, Callable[[int], float]] = 1.0,
         beta_decay: float = 0.8,
         train_expert: bool = True,
@@ -175,9 +191,9 @@ class A2D(OnPolicyAlgorithm):
         gae_lambda: float = 0.9,
         clip_range: Union[float, Schedule] = 0.2,
         normalize_advantage: bool = True,
-        advantage_std_floor: float = 1.0,
+        relative_advantage_std_floor: float = 0.02,
         max_importance_weight: Optional[float] = 10.0,
-        expert_divergence_coef: float = 5.0,
+        expert_divergence_coef: float = 1.0,
         ent_coef: Union[float, str, Schedule] = 0.01,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
@@ -223,6 +239,7 @@ class A2D(OnPolicyAlgorithm):
         self.expert_keys = tuple(expert_keys)
         self.trainee_keys = tuple(trainee_keys)
         self.privileged_keys = tuple(privileged_keys) if privileged_keys is not None else None
+        self.expert_reads_trainee_keys = expert_reads_trainee_keys
         self.expert_update = expert_update
         self.beta_schedule = beta if callable(beta) else None
         self.beta = float(beta(0)) if callable(beta) else float(beta)
@@ -237,7 +254,9 @@ class A2D(OnPolicyAlgorithm):
         self.n_epochs = n_epochs
         self.clip_range = clip_range
         self.normalize_advantage = normalize_advantage
-        self.advantage_std_floor = advantage_std_floor
+        self.relative_advantage_std_floor = relative_advantage_std_floor
+        #: The largest standard deviation of the returns of a rollout so far (the scale of the advantage floor)
+        self.return_scale = 0.0
         self.max_importance_weight = max_importance_weight
         self.expert_divergence_coef = expert_divergence_coef
         self.target_kl = target_kl
@@ -268,6 +287,14 @@ class A2D(OnPolicyAlgorithm):
                 self.expert.load_state_dict(pretrained_expert.state_dict())
 
     # ----- set-up -----
+
+    @property
+    def expert_observation_keys(self) -> tuple[str, ...]:
+        """The keys the expert's network reads: ``expert_keys``, then, with ``expert_reads_trainee_keys``, the trainee's."""
+        keys = tuple(self.expert_keys)
+        if self.expert_reads_trainee_keys:
+            keys += tuple(key for key in self.trainee_keys if key not in keys)
+        return keys
 
     def _validate(self) -> None:
         if not isinstance(self.observation_space, spaces.Dict):
@@ -330,7 +357,7 @@ class A2D(OnPolicyAlgorithm):
             self.observation_space,
             self.action_space,
             self.lr_schedule,
-            expert_keys=self.expert_keys,
+            expert_keys=self.expert_observation_keys,
             trainee_keys=self.trainee_keys,
             use_q=self.use_q,
             **self.policy_kwargs,
@@ -340,7 +367,7 @@ class A2D(OnPolicyAlgorithm):
         self.trainee = self.policy.trainee
 
         # Only the keys that some network reads are stored
-        self._used_keys = tuple(dict.fromkeys(self.expert_keys + self.trainee_keys))
+        self._used_keys = tuple(dict.fromkeys(self.expert_observation_keys + self.trainee_keys))
         stored_space = sub_space(self.observation_space, self._used_keys)
         self.rollout_buffer = A2DRolloutBuffer(
             self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
@@ -380,12 +407,18 @@ class A2D(OnPolicyAlgorithm):
                 raise ValueError(f"The model in {expert!r} has a {data['policy_class']}, not an ActorCriticPolicy.")
         if not isinstance(expert, ActorCriticPolicy):
             raise ValueError(f"expert must be an ActorCriticPolicy or the path of a saved model, got {type(expert)}.")
-        expected = sub_space(self.observation_space, self.expert_keys)  # type: ignore[arg-type]
+        if self.expert_reads_trainee_keys and expert.observation_space == sub_space(
+            self.observation_space, self.expert_keys  # type: ignore[arg-type]
+        ):
+            # An expert trained on the privileged keys alone (e.g. RL in the MDP) reads only those
+            self.expert_reads_trainee_keys = False
+        expected = sub_space(self.observation_space, self.expert_observation_keys)  # type: ignore[arg-type]
         if expert.observation_space != expected:
             raise ValueError(
-                f"The expert's observation space {expert.observation_space} does not match the expert keys' space "
-                f"{expected}. Pass an expert trained on exactly the keys {list(self.expert_keys)} (e.g. the expert of "
-                "another A2D model, or set expert_keys to the keys it was trained on)."
+                f"The expert's observation space {expert.observation_space} does not match the space of the keys the "
+                f"expert reads, {expected}. Pass an expert trained on exactly the keys {list(self.expert_keys)} or "
+                f"{list(self.expert_observation_keys)} (e.g. the expert of another A2D model), or set expert_keys to "
+                "the keys it was trained on."
             )
         if expert.action_space != self.action_space:
             raise ValueError(f"The expert's action space {expert.action_space} differs from the env's {self.action_space}.")
@@ -519,6 +552,7 @@ class A2D(OnPolicyAlgorithm):
         ``expert_divergence_coef`` > 0, the divergence F on the rollout joins the expert's loss. Both value
         functions (and Q) regress on the same GAE returns, each on its own keys.
         """
+        self.update_return_scale()
         if self.use_q:
             self._replace_advantages_with_trainee_q()
         if self.expert_update == "ppo":
@@ -533,10 +567,23 @@ class A2D(OnPolicyAlgorithm):
             weights = th.clamp(weights, max=self.max_importance_weight)
         return weights
 
+    def update_return_scale(self) -> None:
+        """Take the std of the rollout's returns into ``return_scale``, the largest so far."""
+        self.return_scale = max(self.return_scale, float(np.std(self.rollout_buffer.returns)))
+
+    def advantage_std_floor(self) -> float:
+        """The lower bound of the advantages' normalizing std now: ``relative_advantage_std_floor`` x the largest std
+        of a rollout's returns so far."""
+        return self.relative_advantage_std_floor * self.return_scale
+
     def _normalized_advantages(self, advantages: th.Tensor) -> th.Tensor:
         if not self.normalize_advantage or len(advantages) < 2:
             return advantages
-        std = th.clamp(advantages.std(), min=self.advantage_std_floor) + 1e-8
+        if self.return_scale == 0.0:
+            # Every return so far was the same (no reward seen yet, say): the advantages are the value functions'
+            # noise, and normalized they would be full-size steps along it
+            return th.zeros_like(advantages)
+        std = th.clamp(advantages.std(), min=self.advantage_std_floor()) + 1e-8
         return (advantages - advantages.mean()) / std
 
     def expert_divergence(
@@ -675,8 +722,13 @@ class A2D(OnPolicyAlgorithm):
             return flat_grad((kl_grad * vector).sum(), params, retain_graph=retain_graph) + self.cg_damping * vector
 
         direction = conjugate_gradient_solver(fisher_vector_product, objective_grad, max_iter=self.cg_max_steps)
-        curvature = float(th.dot(direction, fisher_vector_product(direction, retain_graph=False)))
-        max_step = np.sqrt(2 * self.trust_region_kl / max(curvature, 1e-12))
+        curvature = max(float(th.dot(direction, fisher_vector_product(direction, retain_graph=False))), 1e-12)
+        max_step = np.sqrt(2 * self.trust_region_kl / curvature)
+        if self.expert_divergence_coef > 0:
+            # The divergence's curvature along the direction is about coef x the Fisher's (the trainee imitates the
+            # old expert): the quadratic model's maximum along it lies at gain / (coef x curvature)
+            gain = float(th.dot(objective_grad, direction))
+            max_step = min(max_step, max(gain, 0.0) / (self.expert_divergence_coef * curvature))
         originals = [param.detach().clone() for param in params]
         success, step_kl, new_objective = False, 0.0, objective.item()
         with th.no_grad():
