@@ -187,3 +187,11 @@ def test_site_builds_without_warnings(tmp_path):
     assert shown >= 10
     for page in ("index", "guide/quickstart", "modules/a2d", "results/gridworld", "misc/changelog"):
         assert (html / f"{page}.html").is_file(), page
+
+
+def test_environments_page_lists_every_registered_id():
+    import a2d_envs
+
+    text = (DOCS / "guide" / "environments.md").read_text(encoding="utf-8")
+    ids = [*a2d_envs.GRIDWORLD_IDS, *a2d_envs.DRIVING_IDS, *a2d_envs.EXTERNAL_IDS]
+    assert [env_id for env_id in ids if f"`{env_id}`" not in text] == []
