@@ -2,11 +2,12 @@
 
 Usage::
 
-    python docs/make_env_images.py [--seed 0] [--out docs/images]
+    python docs/make_env_images.py [--seed 0] [--out docs/images] [NAME ...]
 
 Each picture is made by the env itself. Left: ``render()`` (``render_mode="rgb_array"``), the picture for people,
 which shows everything, the hidden hazard included. Then the trainee's noisy ``"image"`` observation at reset,
-upscaled; for the Tiger Doors also the same image once the button is pressed, when the doors light up.
+upscaled; for the Tiger Doors also the same image once the button is pressed, when the doors light up, and for
+Tiger Door Memory the image one step off the button, when they are dark again.
 """
 
 import argparse
@@ -29,10 +30,15 @@ ENVS = {
     "TigerDoor1": (a2d_envs.TigerDoor1Env, [UP]),
     "TigerDoor2": (a2d_envs.TigerDoor2Env, [UP]),
     "TigerDoor3": (a2d_envs.TigerDoor3Env, [UP]),
+    "TigerDoorMemory": (a2d_envs.TigerDoorMemoryEnv, [DOWN, DOWN]),
 }
+#: Envs whose doors go dark again off the button: the actions after it whose image is shown too
+OFF_BUTTON = {"TigerDoorMemory": [UP]}
 
 
-def panels(env_class: type, to_button: Optional[list[int]], seed: int) -> list[tuple[str, np.ndarray]]:
+def panels(
+    env_class: type, to_button: Optional[list[int]], seed: int, off_button: Optional[list[int]] = None
+) -> list[tuple[str, np.ndarray]]:
     """The pictures of one env, each with its caption."""
     env = env_class(render_mode="rgb_array")
     obs, _ = env.reset(seed=seed)
@@ -45,6 +51,10 @@ def panels(env_class: type, to_button: Optional[list[int]], seed: int) -> list[t
         for action in to_button:
             obs, *_ = env.step(action)
         out.append(("trainee image, button pressed", obs["image"]))
+    if off_button is not None:
+        for action in off_button:
+            obs, *_ = env.step(action)
+        out.append(("trainee image, off the button", obs["image"]))
     return out
 
 
@@ -66,11 +76,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seed", type=int, default=0, help="reset seed (the hidden layout and the noise)")
     parser.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "images"))
+    parser.add_argument("names", nargs="*", metavar="NAME", help=f"envs to draw, of {', '.join(ENVS)} (default: all)")
     args = parser.parse_args()
+    unknown = sorted(set(args.names) - set(ENVS))
+    if unknown:
+        parser.error(f"unknown envs {unknown}: choose from {', '.join(ENVS)}")
     os.makedirs(args.out, exist_ok=True)
     for name, (env_class, to_button) in ENVS.items():
+        if args.names and name not in args.names:
+            continue
         path = os.path.join(args.out, f"{name}.png")
-        draw(name, panels(env_class, to_button, args.seed), path)
+        draw(name, panels(env_class, to_button, args.seed, OFF_BUTTON.get(name)), path)
         print(f"wrote {path} ({os.path.getsize(path) / 1024:.0f} KiB)")
 
 

@@ -4,6 +4,10 @@
 (``a2d_envs.driving``) also needs highway-env (the ``driving`` extra); its ids are registered with string entry
 points, so highway-env (and pygame) are imported only when such an env is made.
 
+``MEMORY_IDS`` are environments in which what the trainee sees now is not all it has seen, so that acting well
+needs memory: ``a2d_envs/TigerDoorMemory-v0`` and the driving scenario with a glimpse of the child (string entry
+points, as for the other driving ids).
+
 ``a2d_envs.wrappers`` turns environments users already have into A2D's Dict observations, and
 ``a2d_envs.external`` builds an external suite from them: MiniGrid tasks (the ``external`` extra) and
 classic-control tasks with hidden velocities, registered as ``EXTERNAL_IDS``; MiniGrid is imported only when a
@@ -18,6 +22,7 @@ from a2d_envs.gridworlds import (
     TigerDoor2Env,
     TigerDoor3Env,
     TigerDoorEnv,
+    TigerDoorMemoryEnv,
 )
 from a2d_envs.wrappers import HiddenVelocity, MiniGridPrivileged, PrivilegedObservation
 from gymnasium.envs.registration import register
@@ -35,7 +40,13 @@ DRIVING_IDS = {
     "a2d_envs/OccludedPedestrianDiscrete-v0": "a2d_envs.driving:OccludedPedestrianDiscreteEnv",
 }
 
-for _env_id, _entry_point in {**GRIDWORLD_IDS, **DRIVING_IDS}.items():
+MEMORY_IDS = {
+    "a2d_envs/TigerDoorMemory-v0": "a2d_envs.gridworlds:TigerDoorMemoryEnv",
+    "a2d_envs/OccludedPedestrianGlimpse-v0": "a2d_envs.driving:OccludedPedestrianGlimpseEnv",
+    "a2d_envs/OccludedPedestrianGlimpseDiscrete-v0": "a2d_envs.driving:OccludedPedestrianGlimpseDiscreteEnv",
+}
+
+for _env_id, _entry_point in {**GRIDWORLD_IDS, **DRIVING_IDS, **MEMORY_IDS}.items():
     # The envs truncate at their own ``max_steps`` kwarg, so no TimeLimit wrapper is added
     register(id=_env_id, entry_point=_entry_point)
 
@@ -47,6 +58,7 @@ __all__ = [
     "DRIVING_IDS",
     "EXTERNAL_IDS",
     "GRIDWORLD_IDS",
+    "MEMORY_IDS",
     "FrozenLakeEnv",
     "GridWorldEnv",
     "HiddenVelocity",
@@ -56,4 +68,5 @@ __all__ = [
     "TigerDoor2Env",
     "TigerDoor3Env",
     "TigerDoorEnv",
+    "TigerDoorMemoryEnv",
 ]

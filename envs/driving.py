@@ -38,7 +38,12 @@ Actions: ``OccludedPedestrianEnv`` takes ``[acceleration, steering]`` in [-1, 1]
 mapped to +-5 m/s^2 and +-``max_steering`` rad; ``OccludedPedestrianDiscreteEnv`` takes the index of a target
 speed, which a low-level controller tracks while keeping the lane.
 
-Hand-coded drivers (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver``) have SB3's ``predict``.
+``OccludedPedestrianGlimpseEnv`` and its discrete twin add a glimpse: the child peeks out from behind the truck
+for a moment, hides again, and runs out only later, when a driver that reacts to what it sees now can no longer
+stop; one that remembers the glimpse can.
+
+Hand-coded drivers (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver``; ``ReactiveDriver`` and
+``RememberingDriver``, which look for the child in the image, the second with memory) have SB3's ``predict``.
 """
 
 import math
@@ -92,6 +97,10 @@ TRUCK_WIDTH = 2.5
 CHILD_SIZE = 1.0
 CHILD_START = (TRUCK_CENTRE[0] + TRUCK_LENGTH / 2 + 0.3 + CHILD_SIZE / 2, PARKING_Y)  # just past the truck's front
 CHILD_STOP_Y = ROAD_EDGES[0] - SIDEWALK_WIDTH / 2  # it stops on the far sidewalk
+# The glimpse variant's child peeks out to here: its body spans y in [1.7, 2.7], out of the truck's shadow (the
+# truck's side is at y = 2.25) and clear of the ego's path (the ego spans y in [-1, 1] in its lane)
+PEEK_Y = 2.2
+PEEK_SPEED = 4.0  # m/s, stepping out and back
 _LANE_CENTRES = np.array([ONCOMING_LANE_Y, EGO_LANE_Y, PARKING_Y])  # in the order of the road network's lanes
 EGO_LENGTH = Vehicle.LENGTH
 EGO_WIDTH = Vehicle.WIDTH
@@ -252,6 +261,72 @@ class _Child(Vehicle):
             self.crashed = True
 
 
+class _GlimpsingChild(_Child):
+    """The glimpse variant's child: it peeks out from behind the truck, hides again, and only then runs across.
+
+    Once the ego's front is within ``glimpse_distance`` of it, it steps out at ``PEEK_SPEED`` to ``PEEK_Y``, stands
+    there ``glimpse_duration`` s and steps back to ``CHILD_START``, in the truck's shadow. It runs (as ``_Child``)
+    once it has hidden for ``hide_duration`` s and the ego's front is within ``trigger_distance``. For an ego that
+    comes within ``trigger_distance`` only after that (one at the hand-coded drivers' slow speed, for instance) the
+    run starts where ``_Child``'s would, so the drivers' guarantee still holds.
+    """
+
+    WAITING, STEPPING_OUT, STANDING, STEPPING_BACK, HIDING, RUNNING = range(6)
+
+    def __init__(
+        self,
+        road: Road,
+        position: Sequence[float],
+        run_speed: float,
+        ego: _Ego,
+        trigger_distance: float,
+        glimpse_distance: float,
+        glimpse_duration: float,
+        hide_duration: float,
+    ) -> None:
+        super().__init__(road, position, run_speed, ego, trigger_distance)
+        self.glimpse_distance = glimpse_distance
+        self.glimpse_duration = glimpse_duration
+        self.hide_duration = hide_duration
+        self.phase = self.WAITING
+        self.phase_time = 0.0  # s spent standing or hiding
+
+    def step(self, dt: float) -> None:
+        if self.phase == self.RUNNING:
+            super().step(dt)
+            return
+        distance = self.position[0] - (self.ego.position[0] + EGO_LENGTH / 2)
+        # The durations are sums of simulation steps: a small tolerance keeps 0.1 + 0.1 + 0.1 from missing 0.3
+        tolerance = 1e-9
+        if self.phase == self.WAITING and distance <= self.glimpse_distance:
+            self.phase = self.STEPPING_OUT
+        if self.phase == self.STEPPING_OUT:
+            # speed along the heading (-y), as for the run, so that "state" and highway-env see its velocity
+            self.speed = PEEK_SPEED
+            self.position[1] = max(self.position[1] - PEEK_SPEED * dt, PEEK_Y)
+            if self.position[1] == PEEK_Y:
+                self.phase, self.phase_time = self.STANDING, 0.0
+        elif self.phase == self.STANDING:
+            self.speed = 0.0
+            self.phase_time += dt
+            if self.phase_time >= self.glimpse_duration - tolerance:
+                self.phase = self.STEPPING_BACK
+        elif self.phase == self.STEPPING_BACK:
+            self.speed = -PEEK_SPEED
+            self.position[1] = min(self.position[1] + PEEK_SPEED * dt, CHILD_START[1])
+            if self.position[1] == CHILD_START[1]:
+                self.phase, self.phase_time, self.speed = self.HIDING, 0.0, 0.0
+        elif self.phase == self.HIDING:
+            self.phase_time += dt
+            if self.phase_time >= self.hide_duration - tolerance and distance <= self.trigger_distance:
+                self.phase, self.running = self.RUNNING, True
+                super().step(dt)  # it starts running within this simulation step, as _Child does
+                return
+        if self.impact is not None:
+            self.impact = None
+            self.crashed = True
+
+
 class _AccelerationSteering(ActionType):
     """``[acceleration, steering]`` in [-1, 1], mapped to +-5 m/s^2 and +-``max_steering`` rad."""
 
@@ -315,6 +390,9 @@ class OccludedPedestrianEnv(AbstractEnv):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 5}
+
+    #: Whether the image's bottom row is a speedometer
+    speedometer: bool = True
 
     #: Policy steps per second (0.2 s steps) and simulation steps per second (two per policy step)
     policy_frequency: ClassVar[int] = 5
@@ -443,11 +521,15 @@ class OccludedPedestrianEnv(AbstractEnv):
         self.road.objects.append(self.truck)
         self.child = None
         if self.child_present:
-            self.child = _Child(self.road, CHILD_START, run_speed, self.ego, self.trigger_distance)
+            self.child = self._make_child(run_speed)
             self.road.vehicles.append(self.child)
         self.waypoints_passed = 0
         self.waypoints_collected = 0
         self.num_steps = 0
+
+    def _make_child(self, run_speed: float) -> "_Child":
+        """The child of a child episode, waiting at ``CHILD_START`` (subclasses change how it behaves)."""
+        return _Child(self.road, CHILD_START, run_speed, self.ego, self.trigger_distance)
 
     # ----- gymnasium API -----
 
@@ -591,8 +673,9 @@ class OccludedPedestrianEnv(AbstractEnv):
             cx, cy = self.child.position
             colours[(np.abs(x - cx) <= CHILD_MARKER) & (np.abs(y - cy) <= CHILD_MARKER)] = _CHILD
         colours[self._ego_pixels] = _EGO
-        speed_pixels = round(self.image_size * min(ego.speed / (MAX_SPEED_FACTOR * self.speed_limit), 1.0))
-        colours[self._speedometer_row : self._speedometer_row + speed_pixels] = _SPEEDOMETER
+        if self.speedometer:
+            speed_pixels = round(self.image_size * min(ego.speed / (MAX_SPEED_FACTOR * self.speed_limit), 1.0))
+            colours[self._speedometer_row : self._speedometer_row + speed_pixels] = _SPEEDOMETER
         return PALETTE.take(colours, axis=0).reshape(self.image_size, self.image_size, 3)
 
     def _shadow(self) -> tuple[float, ...]:
@@ -692,6 +775,82 @@ class OccludedPedestrianDiscreteEnv(OccludedPedestrianEnv):
             raise ValueError(f"Invalid action {action!r}: expected an integer in [0, {len(self.target_speeds)})")
 
 
+class OccludedPedestrianGlimpseEnv(OccludedPedestrianEnv):
+    """The occluded pedestrian with a glimpse: the child shows itself for a moment, hides, and then runs out.
+
+    Everything is as in ``OccludedPedestrianEnv`` except the child and the speedometer. Once the ego's front is
+    within ``glimpse_distance`` of the child, the child steps out from behind the truck (at 4 m/s, to the edge of
+    the ego's lane, clear of its path), stands there ``glimpse_duration`` s and steps back into the truck's shadow.
+    After ``hide_duration`` s in hiding it runs across as in the base scenario, once the ego's front is within
+    ``trigger_distance`` (at once, for an ego that kept the speed limit).
+
+    At the defaults, an ego at the speed limit sees the child (``child_visible()``) in a few consecutive steps, then
+    not at all for a few steps, and sees it again only once it runs out, too late to stop: a driver that reacts to
+    what it sees now hits it. A driver that remembers the glimpse has room to stop before the child's path and
+    waits for it to cross (``ReactiveDriver`` and ``RememberingDriver``). The glimpse happens inside the image's
+    view (up to an 18 m ``glimpse_distance``, the child's square is in view whenever it is in sight, for an ego in
+    its lane), so the image shows the child exactly when it is in sight, until the ego has driven past it.
+
+    The image has no speedometer by default: with one, a feed-forward policy could keep the glimpse in its own
+    speed (brake while it sees the child, then go on braking whenever it is slow near the truck). Without it, a
+    single frame shows where the ego is, not how fast it goes. In the discrete-action twin, whose controller also
+    keeps the lane, a frame then holds only the ego's position along the road and where the child is, if in sight;
+    with continuous actions the ego's lateral position and heading, which the frame shows, could still be used to
+    hold a bit.
+
+    :param glimpse_distance: the child steps out once the ego's front is this close to it (m, along the road)
+    :param glimpse_duration: how long the child stands out in view (s)
+    :param hide_duration: how long the child hides again, at least, before it runs (s)
+    :param speedometer: whether the image's bottom row shows the speed, as in ``OccludedPedestrianEnv``
+    :param kwargs: the arguments of ``OccludedPedestrianEnv``
+    """
+
+    def __init__(
+        self,
+        glimpse_distance: float = 18.0,
+        glimpse_duration: float = 0.3,
+        hide_duration: float = 0.3,
+        speedometer: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        if not (np.isfinite(glimpse_distance) and glimpse_distance > 0.0):
+            raise ValueError(f"glimpse_distance must be positive and finite (m), got {glimpse_distance!r}")
+        for name, duration in (("glimpse_duration", glimpse_duration), ("hide_duration", hide_duration)):
+            if not (np.isfinite(duration) and duration >= 0.0):
+                raise ValueError(f"{name} must be finite and >= 0 (s), got {duration!r}")
+        if not isinstance(speedometer, (bool, np.bool_)):
+            raise ValueError(f"speedometer must be True or False, got {speedometer!r}")
+        self.glimpse_distance = float(glimpse_distance)
+        self.glimpse_duration = float(glimpse_duration)
+        self.hide_duration = float(hide_duration)
+        self.speedometer = bool(speedometer)
+        super().__init__(**kwargs)
+
+    def _make_child(self, run_speed: float) -> _Child:
+        return _GlimpsingChild(
+            self.road,
+            CHILD_START,
+            run_speed,
+            self.ego,
+            self.trigger_distance,
+            self.glimpse_distance,
+            self.glimpse_duration,
+            self.hide_duration,
+        )
+
+
+class OccludedPedestrianGlimpseDiscreteEnv(OccludedPedestrianGlimpseEnv, OccludedPedestrianDiscreteEnv):
+    """The glimpse scenario with discrete actions, the index of a target speed (see
+    ``OccludedPedestrianDiscreteEnv``).
+
+    :param target_speeds: the target speeds (m/s) the actions choose between, in action order
+    :param kwargs: the arguments of ``OccludedPedestrianGlimpseEnv`` and ``OccludedPedestrianEnv``
+    """
+
+    def __init__(self, target_speeds: Sequence[float] = (0.0, 3.0, 6.0, 10.0), **kwargs: Any) -> None:
+        super().__init__(target_speeds=target_speeds, **kwargs)
+
+
 # ----- hand-coded drivers -----
 
 
@@ -771,7 +930,10 @@ class _HandCodedDriver:
         return min(self.speed_limit, math.sqrt(self.slow_speed**2 + 2 * self.PLANNED_DECELERATION * to_slow_zone))
 
     def _action(self, state: np.ndarray) -> Union[np.ndarray, int]:
-        speed = self._planned_speed(state)
+        return self._speed_action(state, self._planned_speed(state))
+
+    def _speed_action(self, state: np.ndarray, speed: float) -> Union[np.ndarray, int]:
+        """The action that drives towards ``speed`` (m/s) and keeps the lane."""
         if self.target_speeds is not None:
             # The fastest target not above the plan (the slowest target if all are)
             allowed = [i for i, target in enumerate(self.target_speeds) if target <= speed + 1e-6]
@@ -845,3 +1007,102 @@ class CarelessDriver(_HandCodedDriver):
 
     def _must_slow(self, state: np.ndarray) -> bool:
         return False
+
+
+class ReactiveDriver(_HandCodedDriver):
+    """A driver without memory that reacts to the child in the current image: it brakes to a stop while it sees
+    the child and the child has not crossed the ego's path yet, and drives at the speed limit otherwise.
+
+    What it decides from is the current ``"image"`` only; its controller reads the ego's own speed, lane position
+    and heading from ``"state"`` (never the ``child_*`` entries). In ``OccludedPedestrianGlimpseEnv`` it brakes
+    during the glimpse, speeds up again when the child hides, and sees the child run out too late to stop.
+
+    :param env: an ``OccludedPedestrianEnv`` with both ``"state"`` and ``"image"`` in ``observation_keys`` (a Gymnasium
+        env, possibly wrapped, or an SB3 ``VecEnv`` of them); in the discrete env one target speed must be 0
+    """
+
+    slows_down = False  # it never follows the slow-speed plan for the truck; it stops for what it sees
+    #: Whether the driver remembers, within an episode, that it has seen the child (and that the child crossed)
+    remembers: ClassVar[bool] = False
+    #: The child has left the ego's path once its centre is this far to the ego's left (m): its half-size, the
+    #: ego's half-width and a 0.5 m margin
+    CLEAR_OFFSET = (EGO_WIDTH + CHILD_SIZE) / 2 + 0.5
+
+    def __init__(self, env: Any) -> None:
+        super().__init__(env)
+        if "image" not in self.observation_keys:
+            raise ValueError(f"{type(self).__name__} reads obs['image']: make the env with 'image' in observation_keys")
+        if self.target_speeds is not None and min(self.target_speeds) != 0.0:
+            raise ValueError(
+                f"{type(self).__name__} must be able to stop: the env's target_speeds {self.target_speeds} have no 0"
+            )
+        self.image_size = int(_env_parameter(env, "image_size"))
+        # Lateral offset (m, + to the ego's right) of each image column's centre
+        self._column_offsets = -VIEW_SIDE + (np.arange(self.image_size) + 0.5) * (2 * VIEW_SIDE / self.image_size)
+
+    def _look(self, image: np.ndarray) -> tuple[bool, bool]:
+        """Whether the child is in the image, and whether it is there and has crossed the ego's path.
+
+        The child runs towards -y, to the ego's left, so it has crossed once the centre of its square lies
+        ``CLEAR_OFFSET`` to the left (the image is the ego's view, which the lane-keeping controller keeps straight).
+        """
+        child = np.all(image == PALETTE[_CHILD], axis=-1)
+        if not child.any():
+            return False, False
+        centre = float(self._column_offsets[np.nonzero(child)[1]].mean())
+        return True, centre < -self.CLEAR_OFFSET
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Optional[tuple[np.ndarray, ...]] = None,
+        episode_start: Optional[np.ndarray] = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
+        """SB3's ``predict``, with the driver's memory in ``state`` as for SB3's recurrent policies.
+
+        :param observation: the env's ``Dict`` observation (one or a batch): ``"image"`` for the child,
+            ``"state"`` for the ego's own speed, lane position and heading
+        :param state: ``RememberingDriver``: ``None`` at the start, then what the last call returned (a tuple of
+            one bool array of shape ``(n_envs, 2)``: child seen, child crossed). ``ReactiveDriver``: unused,
+            returned as is
+        :param episode_start: which envs start a new episode with this observation (their memory is cleared);
+            ``None`` for none
+        :param deterministic: unused (the drivers are deterministic)
+        :return: the action(s) and the new ``state``
+        """
+        if not isinstance(observation, dict) or "state" not in observation or "image" not in observation:
+            raise ValueError(f"{type(self).__name__} reads observation['state'] and observation['image']")
+        states = np.asarray(observation["state"], dtype=np.float64)
+        images = np.asarray(observation["image"])
+        batched = states.ndim == 2
+        states, images = np.atleast_2d(states), images if batched else images[None]
+        if states.shape[1] != len(STATE_FIELDS) or images.shape[1:] != (self.image_size, self.image_size, 3):
+            raise ValueError(f"observation shapes {states.shape} and {images.shape} do not match the env's")
+        if self.remembers and state is not None:
+            memory = np.array(state[0], dtype=bool).reshape(len(states), 2)
+        else:
+            memory = np.zeros((len(states), 2), dtype=bool)
+        if self.remembers and episode_start is not None:
+            memory[np.asarray(episode_start, dtype=bool).reshape(-1)] = False
+
+        actions = []
+        for i, (row, image) in enumerate(zip(states, images)):
+            visible, crossed = self._look(image)
+            memory[i, 0] |= visible
+            memory[i, 1] |= crossed
+            stop = bool(memory[i, 0] and not memory[i, 1])
+            actions.append(self._speed_action(row, 0.0 if stop else self.speed_limit))
+        batch = np.array(actions, dtype=np.int64 if self.target_speeds is not None else np.float32)
+        return (batch if batched else batch[0]), ((memory,) if self.remembers else state)
+
+
+class RememberingDriver(ReactiveDriver):
+    """``ReactiveDriver`` with memory: once it has seen the child it brakes to a stop, and it drives on only once it
+    has seen the child cross its path. It keeps the two facts in SB3's recurrent ``state`` (see ``predict``).
+
+    In ``OccludedPedestrianGlimpseEnv`` the glimpse leaves it room to stop before the child's path, so it never
+    hits the child; without a child it keeps the speed limit.
+    """
+
+    remembers = True

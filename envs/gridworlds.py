@@ -1,4 +1,4 @@
-"""The paper's gridworlds: Frozen Lake, Tiger Door and Tiger Doors 1/2/3.
+"""The paper's gridworlds: Frozen Lake, Tiger Door and Tiger Doors 1/2/3; and Tiger Door Memory, which needs memory.
 
 Each environment returns a ``spaces.Dict`` observation with three views of the same world:
 
@@ -8,6 +8,10 @@ Each environment returns a ``spaces.Dict`` observation with three views of the s
   layout as ``"state"`` with the goal, hazard and button entries zero until the button is pressed);
 - ``"image"``: the partially observed pixels (6 px per cell, uint8) with Gaussian noise, in which the hazard is
   never drawn in Frozen Lake and the doors are drawn in the Tiger Doors only once the button is pressed.
+
+In the paper's worlds the current ``"compact"`` view (or image) is a sufficient statistic of everything the trainee
+has seen. ``TigerDoorMemoryEnv`` shows the doors only while the agent stands on the button, so a trainee that
+maps the current view alone to actions cannot use what it saw there.
 
 Cells are ``(x, y)``: ``x`` is the column from the left, ``y`` the row from the top; the outer ring is wall.
 Actions: 0 = up (y-1), 1 = right (x+1), 2 = down (y+1), 3 = left (x-1); a move into a wall leaves the agent in
@@ -444,3 +448,78 @@ class TigerDoor3Env(TigerDoorCorridorEnv):
     """Tiger Door 3: doors at x = 1 and x = 7. Optima: MDP 14, POMDP 12, blind imitation -46."""
 
     door_offset = 3
+
+
+class TigerDoorMemoryEnv(_TigerDoorBase):
+    """Tiger Door Memory (7x7): the button shows the doors only while the agent stands on it.
+
+    Layout: a T. The doors are the ends of the top row, (1, 1) (door 0, the left door) and (5, 1); a one-cell
+    corridor ``x = 3`` runs down from the junction (3, 1) to the button (3, 5), a dead end. The agent starts in the
+    middle of it, at (3, 3). The goal is behind one door and the tiger (hazard) behind the other, 50/50 at each
+    reset. ``"state"`` (length 30) is agent one-hot | goal one-hot | hazard one-hot | pressed (the button was
+    visited), as in Tiger Door; ``"compact"`` (length 30) equals it while the agent stands on the button and has
+    zeros after the agent one-hot everywhere else; the image draws the doors only while the agent is on the button.
+
+    Why this layout: the button is a dead end, so the agent leaves it by the same cell, (3, 4), whatever it saw
+    there, and its position cannot carry the layout. From the button to the junction (3, 1), where it must choose
+    a door, it takes 4 moves and sees 4 views, (3, 4), (3, 3), (3, 2) and (3, 1), that are the same in both
+    layouts; one of them is the start's view, where at reset it had to go down instead of up. So the trainee must
+    remember for at least 4 steps both that it has been on the button and what it saw there.
+
+    Optimal returns (episode return, undiscounted):
+
+    - MDP (expert): 12 -- up to the junction and on to the goal, 4 moves;
+    - POMDP with memory (a policy of the history, the trainee's belief): 4 -- down onto the button (2 moves), then
+      up to the junction (4) and to the goal it saw (2), 8 moves. Without visiting the button the belief stays
+      50/50 and the best is the gamble below;
+    - best memoryless (any policy, deterministic or stochastic, of the current view alone): -48, the gamble:
+      straight to a door, (12 - 108) / 2. Proof: the views differ between the layouts only on the button, which
+      is always left by (3, 4); so if the two layouts' episodes are run on the same random numbers wherever the
+      views agree, they visit the same sequence of corridor cells (the button's layout-dependent action only
+      changes how long the agent stays on it) and enter the same door, or none. A door is at least 4 moves from
+      the start, so in each such pair one episode gets at most 20 - 8 = 12 (the goal; -200 if truncated first),
+      the other at most -100 - 8 = -108 (the tiger; or -200), and with no door both get -200: the pair's mean is
+      at most -48, and so is the expectation;
+    - blind imitation of the expert (its actions averaged over the layouts: up, up, then left or right 50/50):
+      -48 = (12 - 108) / 2.
+    """
+
+    layout = (
+        "#######",
+        "#.....#",
+        "###.###",
+        "###.###",
+        "###.###",
+        "###.###",
+        "#######",
+    )
+    start = (3, 3)
+    button = (3, 5)
+    doors = (((1, 1),), ((5, 1),))
+
+    mdp_optimum: ClassVar[float] = 12.0
+    #: The optimum of the POMDP, whose policies may depend on the whole history (i.e. have memory)
+    pomdp_optimum: ClassVar[float] = 4.0
+    memoryless_optimum: ClassVar[float] = -48.0
+    blind_imitation_return: ClassVar[float] = -48.0
+
+    def _on_button(self) -> bool:
+        return self.agent == self.button
+
+    def _layout_vector(self, revealed: bool) -> np.ndarray:
+        vector = np.zeros(5, dtype=np.float32)
+        if revealed or self._on_button():
+            vector[self.goal_door] = 1.0
+            vector[2 + 1 - self.goal_door] = 1.0
+            vector[4] = float(self.pressed)
+        return vector
+
+    def _visible_cells(self) -> dict[Cell, tuple[int, int, int]]:
+        cells = {self.button: BUTTON}
+        if self._on_button():
+            cells.update({cell: GOAL for cell in self.goal_cells})
+            cells.update({cell: HAZARD for cell in self.hazard_cells})
+        return cells
+
+    def _background_key(self) -> Any:
+        return self.goal_door if self._on_button() else None
