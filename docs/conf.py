@@ -4,12 +4,15 @@ Build (warnings are errors), from the repository root:
 
     python -m sphinx -W --keep-going -b html docs docs/_build/html
 
-Pages are Markdown (MyST). Three things are decided here at build time, from the checkout itself:
+Pages are Markdown (MyST). Some things are decided here at build time, from the checkout itself, so that the
+site describes the code it is built with:
 
 - an ``{include}`` block with the line ``:optional:`` includes a generated report if the experiment runner has
   written it, and is replaced by a note saying so if it has not (other includes stay strict);
-- the page of ``sb3_a2d.A2DTRPO`` is built only where the package has that class;
-- the page of the rl-zoo tools says which of them this checkout has (``tool_status`` substitutions).
+- ``<!-- if sb3_a2d.NAME -->`` ... (``<!-- else -->`` ...) ``<!-- endif -->`` keeps the first part where the package
+  has ``NAME`` and the second where it has not (:func:`resolve_conditionals`; the examples' test applies it too);
+  pages about a class the package does not have (``OPTIONAL_PAGES``) are left out of the build;
+- the page of the rl-zoo tools says which of them this checkout has (``*_status`` substitutions).
 """
 
 import importlib.util
@@ -47,10 +50,33 @@ exclude_patterns = [
     ".DS_Store",
 ]
 
-#: Whether this checkout has the TRPO variant of A2D: its page is built (and listed by the toctree's glob) only then
-HAS_A2DTRPO = hasattr(sb3_a2d, "A2DTRPO")
-if not HAS_A2DTRPO:
-    exclude_patterns.append("modules/a2d_trpo.md")
+
+
+def has(name: str) -> bool:
+    """Whether ``sb3_a2d.NAME`` exists in the package these pages are built from."""
+    prefix = "sb3_a2d."
+    if not name.startswith(prefix):
+        raise ValueError(f"a condition of the docs must name sb3_a2d.<something>, got {name!r}")
+    return hasattr(sb3_a2d, name[len(prefix) :])
+
+
+#: Pages about a name the package may not have yet: built (and listed in a toctree, through a condition) only if it has
+OPTIONAL_PAGES = {"modules/a2d_trpo.md": "sb3_a2d.A2DTRPO", "api/a2d_algorithm.md": "sb3_a2d.A2DAlgorithm"}
+exclude_patterns += [page for page, name in OPTIONAL_PAGES.items() if not has(name)]
+
+_CONDITIONAL = re.compile(
+    r"^<!-- if (?P<name>[\w.]+) -->[ \t]*\n(?P<then>.*?)(?:^<!-- else -->[ \t]*\n(?P<otherwise>.*?))?"
+    r"^<!-- endif -->[ \t]*(?:\n|\Z)",
+    re.MULTILINE | re.DOTALL,
+)
+
+
+def resolve_conditionals(text: str) -> str:
+    """``text`` with each ``<!-- if sb3_a2d.NAME -->`` block replaced by its first or its ``else`` part."""
+    return _CONDITIONAL.sub(
+        lambda match: match.group("then") if has(match.group("name")) else (match.group("otherwise") or ""), text
+    )
+
 
 myst_enable_extensions = ["substitution", "deflist", "colon_fence"]
 myst_heading_anchors = 3
@@ -74,7 +100,8 @@ autodoc_inherit_docstrings = False
 
 html_theme = "sphinx_rtd_theme"
 html_title = f"sb3-a2d {release}"
-html_static_path: list = []
+html_static_path = ["_static"]
+html_css_files = ["custom.css"]
 html_show_sourcelink = False
 pygments_style = "sphinx"
 
@@ -108,6 +135,11 @@ def _optional_includes(app, docname: str, source: list) -> None:
     source[0] = _INCLUDE.sub(replace, source[0])
 
 
+def _resolve_conditionals(app, docname: str, source: list) -> None:
+    source[0] = resolve_conditionals(source[0])
+
+
 def setup(app):
+    app.connect("source-read", _resolve_conditionals)
     app.connect("source-read", _optional_includes)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -62,6 +62,22 @@ class Example(NamedTuple):
         return f"{self.page.relative_to(DOCS)}:{self.line}"
 
 
+def _load_conf():
+    """The Sphinx configuration module, for its :func:`resolve_conditionals` (the pages' ``<!-- if ... -->``)."""
+    spec = importlib.util.spec_from_file_location("sb3_a2d_docs_conf", DOCS / "conf.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+CONF = _load_conf()
+
+
+def page_text(page: Path) -> str:
+    """A page's Markdown as the site builds it: the parts that do not apply to this version of the package left out."""
+    return CONF.resolve_conditionals(page.read_text(encoding="utf-8"))
+
+
 def pages() -> list[Path]:
     """The Markdown sources of the site, and the proposed README front page."""
     return sorted(path for path in DOCS.rglob("*.md") if "_build" not in path.relative_to(DOCS).parts)
@@ -70,7 +86,9 @@ def pages() -> list[Path]:
 def examples() -> list[Example]:
     found = []
     for page in pages():
-        text = page.read_text(encoding="utf-8")
+        if page.relative_to(DOCS).as_posix() in CONF.exclude_patterns:
+            continue
+        text = page_text(page)
         for match in _EXAMPLE.finditer(text):
             found.append(Example(page, text.count("\n", 0, match.start()) + 1, match.group("code")))
     return found
@@ -104,7 +122,7 @@ def test_shrink_reaches_every_budget():
 def test_not_run_blocks_are_few_and_justified():
     not_run = []
     for page in pages():
-        text = page.read_text(encoding="utf-8")
+        text = page_text(page)
         assert not _OTHER_PYTHON_FENCE.search(text), f"{page}: write Python examples as ```python blocks"
         lines = text.splitlines()
         for match in _NOT_RUN.finditer(text):
@@ -162,7 +180,7 @@ def test_examples_run(page, tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_site_builds_without_warnings(tmp_path):
-    for module in ("sphinx", "myst_parser", "sphinx_rtd_theme", "highway_env"):
+    for module in ("sphinx", "myst_parser", "sphinx_rtd_theme", "highway_env", "rl_zoo3"):
         pytest.importorskip(module)
     html = tmp_path / "html"
     command = [
@@ -192,6 +210,76 @@ def test_site_builds_without_warnings(tmp_path):
 def test_environments_page_lists_every_registered_id():
     import a2d_envs
 
-    text = (DOCS / "guide" / "environments.md").read_text(encoding="utf-8")
+    text = page_text(DOCS / "guide" / "environments.md")
     ids = [*a2d_envs.GRIDWORLD_IDS, *a2d_envs.DRIVING_IDS, *a2d_envs.EXTERNAL_IDS]
     assert [env_id for env_id in ids if f"`{env_id}`" not in text] == []
+
+
+#: A command line of the package's tools, with its continuation lines
+_COMMAND = re.compile(r"python -m sb3_a2d\.(?P<tool>[a-z_.]+)(?P<args>(?:[^\n\\]|\\\n)*)")
+
+
+def commands(tool_pattern: str) -> list[tuple[str, list[str]]]:
+    """``(where, arguments)`` of every ``python -m sb3_a2d.<tool> ...`` command of the docs whose tool matches."""
+    found = []
+    for page in pages():
+        if page.relative_to(DOCS).as_posix() in CONF.exclude_patterns:
+            continue
+        text = page_text(page)
+        for match in _COMMAND.finditer(text):
+            if re.fullmatch(tool_pattern, match.group("tool")):
+                line = text.count("\n", 0, match.start()) + 1
+                arguments = match.group("args").replace("\\\n", " ").split("`")[0].split()
+                found.append((f"{page.relative_to(DOCS)}:{line}", arguments))
+    return found
+
+
+def option(arguments: list[str], name: str) -> list[str]:
+    """The values after ``name`` up to the next option."""
+    if name not in arguments:
+        return []
+    values = []
+    for argument in arguments[arguments.index(name) + 1 :]:
+        if argument.startswith("-") or argument in ("#", "&&", "|"):
+            break
+        values.append(argument)
+    return values
+
+
+def test_zoo_commands_name_existing_entries():
+    """Every ``train``/``enjoy``/hub command of the docs names an algorithm and env the package has an entry for."""
+    yaml = pytest.importorskip("yaml")
+    entries = {path.stem: set(yaml.safe_load(path.read_text())) for path in (ROOT / "zoo_configs").glob("*.yml")}
+    checked, wrong = 0, []
+    for where, arguments in commands(r"train|enjoy|record_video|push_to_hub|load_from_hub"):
+        algo, env = option(arguments, "--algo"), option(arguments, "--env")
+        if not algo or not env or env[0].startswith("<"):
+            continue
+        checked += 1
+        if algo[0] not in entries or env[0] not in entries[algo[0]]:
+            wrong.append(f"{where}: --algo {algo[0]} --env {env[0]} has no entry in zoo_configs/{algo[0]}.yml")
+    assert checked >= 10 and not wrong, wrong
+
+
+def test_runner_commands_name_existing_suites_envs_and_methods():
+    from sb3_a2d.experiments import FAMILIES
+
+    checked, wrong = 0, []
+    for where, arguments in commands(r"experiments"):
+        if not arguments or arguments[0] != "run":
+            continue
+        suite = (option(arguments, "--suite") or ["gridworld"])[0]
+        if "|" in suite:  # the synopsis: gridworld|driving|external
+            continue
+        family = FAMILIES.get(suite)
+        if family is None:
+            wrong.append(f"{where}: unknown suite {option(arguments, '--suite')}")
+            continue
+        checked += 1
+        wrong += [f"{where}: no env {env} in {family.name}" for env in option(arguments, "--env") if env not in family.envs]
+        for methods in option(arguments, "--methods"):
+            try:
+                family.expand_methods(methods)
+            except ValueError as error:
+                wrong.append(f"{where}: {error}")
+    assert checked >= 5 and not wrong, wrong
