@@ -79,15 +79,19 @@ def page_text(page: Path) -> str:
 
 
 def pages() -> list[Path]:
-    """The Markdown sources of the site, and the proposed README front page."""
-    return sorted(path for path in DOCS.rglob("*.md") if "_build" not in path.relative_to(DOCS).parts)
+    """The Markdown sources of the site, and the proposed README front page; without the pages about a name the
+    package does not have (they are not built either)."""
+    left_out = {page for page in CONF.OPTIONAL_PAGES if page in CONF.exclude_patterns}
+    return sorted(
+        path
+        for path in DOCS.rglob("*.md")
+        if "_build" not in path.relative_to(DOCS).parts and path.relative_to(DOCS).as_posix() not in left_out
+    )
 
 
 def examples() -> list[Example]:
     found = []
     for page in pages():
-        if page.relative_to(DOCS).as_posix() in CONF.exclude_patterns:
-            continue
         text = page_text(page)
         for match in _EXAMPLE.finditer(text):
             found.append(Example(page, text.count("\n", 0, match.start()) + 1, match.group("code")))
@@ -223,8 +227,6 @@ def commands(tool_pattern: str) -> list[tuple[str, list[str]]]:
     """``(where, arguments)`` of every ``python -m sb3_a2d.<tool> ...`` command of the docs whose tool matches."""
     found = []
     for page in pages():
-        if page.relative_to(DOCS).as_posix() in CONF.exclude_patterns:
-            continue
         text = page_text(page)
         for match in _COMMAND.finditer(text):
             if re.fullmatch(tool_pattern, match.group("tool")):
