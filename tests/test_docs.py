@@ -215,7 +215,7 @@ def test_environments_page_lists_every_registered_id():
     import a2d_envs
 
     text = page_text(DOCS / "guide" / "environments.md")
-    ids = [*a2d_envs.GRIDWORLD_IDS, *a2d_envs.DRIVING_IDS, *a2d_envs.EXTERNAL_IDS]
+    ids = [*a2d_envs.GRIDWORLD_IDS, *a2d_envs.DRIVING_IDS, *getattr(a2d_envs, "MEMORY_IDS", {}), *a2d_envs.EXTERNAL_IDS]
     assert [env_id for env_id in ids if f"`{env_id}`" not in text] == []
 
 
