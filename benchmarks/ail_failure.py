@@ -1,10 +1,11 @@
-"""AIL's failure on the gridworlds (issue "The A2D algorithm"): asymmetric DAgger with an MDP-optimal expert.
+"""AIL's failure on the gridworlds: asymmetric DAgger with an MDP-optimal expert.
 
 The expert is exactly MDP-optimal: in every layout, the shortest path to the goal that avoids the hazard (every
 step costs the same and the goal ends the episode, so this is the MDP optimum), computed by breadth-first search
 on the env's own walls, goal and hazard cells. It is cloned into an SB3 ``MultiInputActorCriticPolicy`` on
 ``"state"`` (A2D's ``expert`` must be an ``ActorCriticPolicy``) from every (layout, cell) state, and then the
-trainee of ``A2D(train_expert=False, expert=clone)`` imitates it, with the rest of the A2D zoo entry's settings.
+trainee of ``A2DTRPO(train_expert=False, expert=clone)`` imitates it, with the rest of the gridworld A2D zoo entry's
+settings (``zoo_configs/a2d_trpo.yml``; with a frozen expert the expert update never runs).
 Reported at the END of the budget: the stochastic trainee's and the expert's mean returns, F(ψ).
 
     python benchmarks/ail_failure.py --envs TigerDoor FrozenLake --trainee-keys compact image --seeds 0 1 2
@@ -93,12 +94,12 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
     env_id = f"a2d_envs/{env_name}-v0"
     expert, accuracy, samples = clone_mdp_expert(env_id, seed)
     config = load_zoo_config(
-        "a2d",
+        "a2d_trpo",
         env_id,
         hyperparams={"trainee_keys": [trainee_key], "train_expert": False},
         env_kwargs={"observation_keys": ["state", trainee_key]},
     )
-    model = rl_zoo3.ALGOS["a2d"](
+    model = rl_zoo3.ALGOS["a2d_trpo"](
         env=config.make_vec_env(seed=seed), seed=seed, device="cpu", expert=expert, **config.hyperparams
     )
     start = time.time()

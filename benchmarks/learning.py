@@ -1,10 +1,11 @@
-"""Learning targets of A2D on the gridworlds (issue "The A2D algorithm"), measured at the END of the budget.
+"""Learning targets of A2D on the gridworlds, measured at the END of the budget.
 
-Each (env, trainee view, seed) run trains ``A2D`` with its defaults and then evaluates the stochastic trainee and
-expert over ``--eval-episodes`` episodes. Results go to a JSON-lines file, one line per run; finished runs are
-skipped, so the script can be stopped and resumed (``--workers`` runs in parallel processes). A run is identified
-by its settings, A2D's defaults of the arguments in ``CHANGED_DEFAULTS`` included, so that rows written under
-earlier defaults are not taken for runs of today's.
+Each (env, trainee view, seed) run trains ``A2D`` (``--algo a2d``) or ``A2DTRPO`` (``--algo a2d_trpo``) with its
+defaults and then evaluates the stochastic trainee and expert over ``--eval-episodes`` episodes. Results go to a
+JSON-lines file, one line per run; finished runs are skipped, so the script can be stopped and resumed
+(``--workers`` runs in parallel processes). A run is identified by its settings, the class and its defaults of the
+arguments in ``CHANGED_DEFAULTS`` included, so that rows written under earlier defaults are not taken for runs of
+today's.
 
     python benchmarks/learning.py --envs TigerDoor FrozenLake --trainee-keys compact --seeds 0 1 2 --budget 200000
 """
@@ -19,35 +20,44 @@ from jobs import read_rows, run_jobs
 
 TARGETS = {"TigerDoor": 1.7, "FrozenLake": 3.7}
 #: A2D arguments whose defaults have changed; rows without "settings" were written under ``EARLIER_DEFAULTS``
-CHANGED_DEFAULTS = ("expert_update", "expert_divergence_coef")
+CHANGED_DEFAULTS = ("expert_divergence_coef",)
 EARLIER_DEFAULTS = {"expert_update": "ppo", "expert_divergence_coef": 0.0}
+#: --algo -> the class, and the ``expert_update`` rows written before the TRPO update was its own class name
+ALGOS = {"a2d": "A2D", "a2d_trpo": "A2DTRPO"}
+EXPERT_UPDATES = {"ppo": "a2d", "trpo": "a2d_trpo"}
 
 
-def settings_of(extra: dict) -> dict:
-    """The run's settings: today's defaults of ``CHANGED_DEFAULTS``, updated with the extra A2D arguments."""
-    from sb3_a2d import A2D
+def settings_of(algo: str, extra: dict) -> dict:
+    """The run's settings: the algorithm and its defaults of ``CHANGED_DEFAULTS``, updated with the extra
+    arguments."""
+    import sb3_a2d
 
-    parameters = inspect.signature(A2D.__init__).parameters
-    return {**{name: parameters[name].default for name in CHANGED_DEFAULTS}, **extra}
+    parameters = inspect.signature(getattr(sb3_a2d, ALGOS[algo]).__init__).parameters
+    return {"algo": algo, **{name: parameters[name].default for name in CHANGED_DEFAULTS}, **extra}
 
 
 def settings_key(row: dict) -> str:
-    return json.dumps(row.get("settings", {**EARLIER_DEFAULTS, **row["extra"]}), sort_keys=True)
+    settings = dict(row.get("settings", {**EARLIER_DEFAULTS, **row["extra"]}))
+    if "expert_update" in settings:  # a row of A2D(expert_update=...)
+        settings["algo"] = EXPERT_UPDATES[settings.pop("expert_update")]
+    return json.dumps(settings, sort_keys=True)
 
 
-def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int, extra: dict) -> dict:
+def run_one(
+    env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int, algo: str, extra: dict
+) -> dict:
     import a2d_envs  # noqa: F401
     import torch as th
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
 
-    from sb3_a2d import A2D
+    import sb3_a2d
 
     th.set_num_threads(1)
     env_id = f"a2d_envs/{env_name}-v0"
     keys = ("state", trainee_key)
     env = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs={"observation_keys": keys})
-    model = A2D("MultiInputPolicy", env, trainee_keys=(trainee_key,), seed=seed, **extra)
+    model = getattr(sb3_a2d, ALGOS[algo])("MultiInputPolicy", env, trainee_keys=(trainee_key,), seed=seed, **extra)
     start = time.time()
     model.learn(budget)
     train_seconds = time.time() - start
@@ -66,7 +76,7 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
         "seed": seed,
         "budget": budget,
         "extra": extra,
-        "settings": settings_of(extra),
+        "settings": settings_of(algo, extra),
         "trainee_return": float(trainee_return),
         "trainee_deterministic_return": float(trainee_det),
         "expert_return": float(expert_return),
@@ -84,13 +94,14 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=200_000)
     parser.add_argument("--eval-episodes", type=int, default=500)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--extra", type=json.loads, default={}, help="JSON dict of extra A2D arguments")
+    parser.add_argument("--algo", choices=sorted(ALGOS), default="a2d", help="a2d: A2D (PPO update), a2d_trpo: A2DTRPO")
+    parser.add_argument("--extra", type=json.loads, default={}, help="JSON dict of extra arguments of the class")
     parser.add_argument("--out", default="benchmarks/results/learning.jsonl")
     args = parser.parse_args()
 
     done = {(row["env"], row["trainee_key"], row["seed"], row["budget"], settings_key(row)) for row in read_rows(args.out)}
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
-    extra_key = json.dumps(settings_of(args.extra), sort_keys=True)
+    extra_key = json.dumps(settings_of(args.algo, args.extra), sort_keys=True)
     todo = [
         (env, key, seed)
         for env in args.envs
@@ -113,7 +124,7 @@ def main() -> None:
             flush=True,
         )
 
-    jobs = [(env, key, seed, args.budget, args.eval_episodes, args.extra) for env, key, seed in todo]
+    jobs = [(env, key, seed, args.budget, args.eval_episodes, args.algo, args.extra) for env, key, seed in todo]
     run_jobs(run_one, jobs, args.workers, record)
 
 

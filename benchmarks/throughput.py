@@ -15,7 +15,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.torch_layers import CombinedExtractor
 
-from sb3_a2d import A2D
+from sb3_a2d import A2D, A2DTRPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 
 EXTRACTORS = {"nature": CombinedExtractor, "small": SmallCNNCombinedExtractor}
@@ -36,24 +36,29 @@ def main() -> None:
     parser.add_argument("--extractor", choices=sorted(EXTRACTORS), default="nature", help="the trainee's CNN")
     parser.add_argument("--threads", type=int, default=th.get_num_threads())
     parser.add_argument(
-        "--expert-update", choices=["ppo", "trpo"], default="ppo", help="A2D's expert update (ppo: like for like with PPO)"
+        "--expert-update",
+        choices=["ppo", "trpo"],
+        default="ppo",
+        help="ppo: A2D (like for like with PPO), trpo: A2DTRPO",
     )
     args = parser.parse_args()
     th.set_num_threads(args.threads)
 
-    common = dict(n_steps=args.n_steps, batch_size=64, n_epochs=10, seed=0, device="cpu")
+    common = dict(n_steps=args.n_steps, batch_size=64, seed=0, device="cpu")
     extractor = dict(features_extractor_class=EXTRACTORS[args.extractor])
 
     def make_env(keys):
         return make_vec_env("a2d_envs/TigerDoor-v0", n_envs=args.n_envs, seed=0, env_kwargs=dict(observation_keys=keys))
 
-    ppo = PPO("MultiInputPolicy", make_env(("image",)), policy_kwargs=extractor, **common)
-    a2d = A2D(
+    ppo = PPO("MultiInputPolicy", make_env(("image",)), policy_kwargs=extractor, n_epochs=10, **common)
+    # The same number of passes over the rollout for the expert's (A2D) or the value functions' (A2DTRPO) updates
+    algo, epochs = (A2D, dict(n_epochs=10)) if args.expert_update == "ppo" else (A2DTRPO, dict(n_critic_updates=10))
+    a2d = algo(
         "MultiInputPolicy",
         make_env(("state", "image")),
         trainee_keys=("image",),
-        expert_update=args.expert_update,
         policy_kwargs=dict(trainee_kwargs=extractor),
+        **epochs,
         **common,
     )
 

@@ -1,7 +1,10 @@
 import os
 
 from sb3_a2d.a2d import A2D
+from sb3_a2d.a2d_trpo import A2DTRPO
 from sb3_a2d.asym_ppo import AsymmetricPPO
+from sb3_a2d.common.a2d_algorithm import A2DAlgorithm
+from sb3_a2d.common.asymmetric.keys import AsymmetricKeys
 from sb3_a2d.common.asymmetric.policies import A2DPolicy, AsymmetricActorCriticPolicy
 from sb3_a2d.common.callbacks import A2DEvalCallback
 
@@ -9,4 +12,14 @@ version_file = os.path.join(os.path.dirname(__file__), "version.txt")
 with open(version_file) as file_handler:
     __version__ = file_handler.read().strip()
 
-__all__ = ["A2D", "A2DEvalCallback", "A2DPolicy", "AsymmetricActorCriticPolicy", "AsymmetricPPO", "__version__"]
+__all__ = [
+    "A2D",
+    "A2DTRPO",
+    "A2DAlgorithm",
+    "A2DEvalCallback",
+    "A2DPolicy",
+    "AsymmetricActorCriticPolicy",
+    "AsymmetricKeys",
+    "AsymmetricPPO",
+    "__version__",
+]

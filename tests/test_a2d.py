@@ -1,4 +1,5 @@
-"""Tests of the A2D algorithm: the estimator, the buffers, the schedule, the API, save/load and bad input."""
+"""Tests of the A2D algorithms (A2D, the PPO expert update, and A2DTRPO, the TRPO one): the estimator, the buffers,
+the schedule, the API, save/load and bad input."""
 
 import a2d_envs  # noqa: F401
 from operator import attrgetter
@@ -14,13 +15,19 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_a2d import A2D
-from sb3_a2d.a2d.a2d import mixture_log_prob
+from sb3_a2d import A2D, A2DTRPO
+from sb3_a2d.common.a2d_algorithm import mixture_log_prob
 from sb3_a2d.common.asymmetric.buffers import ImitationBuffer
 from sb3_a2d.common.asymmetric.policies import actor_parameters
 from tests.dict_envs import SparseCorridorEnv, TargetReachEnv
 
 COMPACT = dict(trainee_keys=("compact",), n_steps=64, batch_size=32, n_epochs=2, imitation_buffer_size=256)
+#: The same small settings for each class (A2DTRPO fits its value functions for n_critic_updates epochs)
+SMALL = {
+    A2D: COMPACT,
+    A2DTRPO: dict(trainee_keys=("compact",), n_steps=64, batch_size=32, n_critic_updates=2, imitation_buffer_size=256),
+}
+ALGOS = pytest.mark.parametrize("algo", [A2D, A2DTRPO], ids=["ppo", "trpo"])
 
 
 def tiger_door(keys=("state", "compact")):
@@ -34,7 +41,7 @@ def sharpen(policy, seed: int = 0) -> None:
         policy.action_net.weight.copy_(th.randn(policy.action_net.weight.shape, generator=generator) * 3)
 
 
-def fresh_rollout(model: A2D) -> None:
+def fresh_rollout(model) -> None:
     """Fill the rollout buffer and D with one iteration's data, without training."""
     _, callback = model._setup_learn(model.n_steps * model.n_envs, None)
     assert model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
@@ -52,18 +59,10 @@ def test_mixture_log_prob(beta):
     np.testing.assert_allclose(mixture_log_prob(expert, trainee, beta).numpy(), expected, rtol=1e-6)
 
 
-@pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
-def test_gradient_identity(expert_update):
+@ALGOS
+def test_gradient_identity(algo):
     """At theta = theta_old the expert's loss gradient is the A2D estimator, computed here by hand."""
-    model = A2D(
-        "MultiInputPolicy",
-        tiger_door(),
-        expert_update=expert_update,
-        beta=0.3,
-        max_importance_weight=None,
-        seed=0,
-        **COMPACT,
-    )
+    model = algo("MultiInputPolicy", tiger_door(), beta=0.3, max_importance_weight=None, seed=0, **SMALL[algo])
     sharpen(model.expert)
     fresh_rollout(model)
     buffer = model.rollout_buffer
@@ -98,13 +97,13 @@ def test_gradient_identity(expert_update):
     np.testing.assert_allclose(np.sort(batch.advantages.numpy()), np.sort(advantages), rtol=1e-6)
 
 
-def test_expert_divergence_is_the_mean_kl():
+def test_divergence_on_rollout_is_the_mean_kl():
     model = A2D("MultiInputPolicy", tiger_door(), beta=0.0, seed=0, **COMPACT)
     sharpen(model.expert)
     fresh_rollout(model)
     batch = next(model.rollout_buffer.get(batch_size=None))
     distribution = model.expert.get_distribution(model.policy.expert_observation(batch.observations))
-    divergence = model.expert_divergence(batch, distribution)
+    divergence = model.divergence_on_rollout(batch, distribution)
     # By hand: sum_a p log(p / q) with p the expert's and q the trainee's action probabilities
     p = distribution.distribution.probs.detach().numpy()
     with th.no_grad():
@@ -117,53 +116,58 @@ def test_expert_divergence_is_the_mean_kl():
     assert any(param.grad is not None and param.grad.abs().max() > 0 for param in actor_parameters(model.expert))
 
 
-def test_ppo_update_reads_the_trainee_once_per_iteration():
-    """The PPO expert update takes the trainee's distribution from one pass over the rollout, found by ``indices``:
-    the same distribution as a pass over each minibatch, but held fixed through the update."""
-    env = make_vec_env(tiger_door, n_envs=2, seed=0)
-    model = A2D("MultiInputPolicy", env, expert_update="ppo", beta=0.0, seed=0, **COMPACT)
+@ALGOS
+@pytest.mark.parametrize("action_type", ["discrete", "box"])
+def test_stored_trainee_distribution_is_the_trainees_at_the_update(algo, action_type):
+    """The rollout stores the trainee's action distribution, and the expert's update reads F's trainee side from it:
+    when the update starts (inside ``train``, after the learning rates are updated) it is the distribution the
+    trainee gives now on the rollout's observations, sample by sample in the buffer's order."""
+    env = make_vec_env(lambda: TargetReachEnv(action_type), n_envs=2, seed=0)
+    epochs = {"n_epochs": 2} if algo is A2D else {"n_critic_updates": 2}
+    model = algo("MultiInputPolicy", env, trainee_keys=("obs",), beta=0.5, n_steps=32, batch_size=16, seed=0, **epochs)
     sharpen(model.trainee)
     fresh_rollout(model)
-    latents = model._trainee_latents_on_rollout(chunk_size=48)  # several chunks, the last one partial
-    assert len(latents) == model.n_steps * model.n_envs
-    flat = model.rollout_buffer.flat_observations(("compact",))["compact"]
-    batches = list(model.rollout_buffer.get(batch_size=32))
-    assert sorted(th.cat([batch.indices for batch in batches]).tolist()) == list(range(len(latents)))
-    for batch in batches:
-        th.testing.assert_close(flat[batch.indices], batch.observations["compact"])
-        with th.no_grad():
-            direct = model.trainee.get_distribution(model.policy.trainee_observation(batch.observations))
-            stored = model.trainee._get_action_dist_from_latent(latents[batch.indices])
-            th.testing.assert_close(stored.distribution.probs, direct.distribution.probs)
+    checked = []
+
+    def check_then_refine():
+        for batch in model.rollout_buffer.get(batch_size=16):
+            with th.no_grad():
+                fresh = model.trainee.get_distribution(model.policy.trainee_observation(batch.observations))
+            params = batch.trainee_distribution_params
+            if action_type == "discrete":
+                th.testing.assert_close(th.softmax(params, dim=1), fresh.distribution.probs)
+            else:
+                mean, log_std = th.chunk(params, 2, dim=1)
+                th.testing.assert_close(mean, fresh.distribution.mean)
+                th.testing.assert_close(log_std.exp(), fresh.distribution.stddev)
+            checked.append(len(params))
+        refine_expert()
+
+    refine_expert, model.refine_expert = model.refine_expert, check_then_refine
+    model.train()
+    assert sum(checked) == 64
 
 
-@pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
-def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(expert_update):
+@ALGOS
+def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(algo):
     """With the advantages zeroed and no entropy bonus, only the divergence term moves the expert's actor."""
 
     def divergence_after_refine(coef: float) -> tuple[float, float]:
-        model = A2D(
-            "MultiInputPolicy",
-            tiger_door(),
-            expert_update=expert_update,
-            beta=0.0,
-            ent_coef=0.0,
-            expert_divergence_coef=coef,
-            seed=0,
-            **COMPACT,
+        model = algo(
+            "MultiInputPolicy", tiger_door(), beta=0.0, ent_coef=0.0, expert_divergence_coef=coef, seed=0, **SMALL[algo]
         )
         sharpen(model.expert)
         fresh_rollout(model)
         model.rollout_buffer.advantages[:] = 0.0
-        before = model.policy_divergence()
+        before = model.divergence_on_buffer()
         model.refine_expert()
-        return before, model.policy_divergence()
+        return before, model.divergence_on_buffer()
 
     before, unchanged = divergence_after_refine(0.0)
     assert unchanged == pytest.approx(before, rel=1e-4)
     before, pulled = divergence_after_refine(5.0)
     # PPO takes n_epochs of minibatch steps; TRPO one step inside its KL trust region of 0.01
-    assert pulled < (0.95 if expert_update == "ppo" else 0.99) * before
+    assert pulled < (0.95 if algo is A2D else 0.99) * before
 
 
 def test_ppo_at_beta_one_is_ppo():
@@ -172,7 +176,6 @@ def test_ppo_at_beta_one_is_ppo():
     model = A2D(
         "MultiInputPolicy",
         tiger_door(),
-        expert_update="ppo",
         beta=1.0,
         beta_decay=1.0,
         relative_advantage_std_floor=0.0,
@@ -198,8 +201,15 @@ def test_ppo_at_beta_one_is_ppo():
     assert loss.item() == pytest.approx(ppo_loss.item(), rel=1e-5)
 
 
-def test_trpo_step_respects_trust_region():
-    model = A2D("MultiInputPolicy", tiger_door(), expert_update="trpo", beta=0.5, trust_region_kl=0.005, seed=0, **COMPACT)
+@pytest.mark.parametrize("target_kl", [0.002, 0.02])
+def test_trpo_trust_region_is_target_kl(target_kl):
+    """A2DTRPO's target_kl is sb3-contrib TRPO's: the KL between the expert before and after its step is at most
+    target_kl, and, without the divergence term's shorter step, a sizeable part of it (the line search may shorten
+    the step: the two regions tested are 10x apart, so each step is larger than the other region allows)."""
+    model = A2DTRPO(
+        "MultiInputPolicy", tiger_door(), beta=0.5, target_kl=target_kl, expert_divergence_coef=0.0, seed=0, **SMALL[A2DTRPO]
+    )
+    sharpen(model.expert)
     fresh_rollout(model)
     batch = next(model.rollout_buffer.get(batch_size=None))
     obs = model.policy.expert_observation(batch.observations)
@@ -208,9 +218,28 @@ def test_trpo_step_respects_trust_region():
     model.train()
     with th.no_grad():
         after = model.expert.get_distribution(obs).distribution.probs
-    kl = (before * (before.log() - after.log())).sum(-1).mean().item()
-    assert 0.0 < kl < 0.005 * 1.01
+    # KL(new || old), sb3-contrib TRPO's measure of the step
+    kl = (after * (after.log() - before.log())).sum(-1).mean().item()
+    assert 0.25 * target_kl < kl < target_kl
     assert model.logger.name_to_value["train/is_line_search_success"] == 1.0
+    assert model.logger.name_to_value["train/kl_divergence_loss"] == pytest.approx(kl, rel=1e-3)
+
+
+def test_ppo_stops_early_on_target_kl():
+    """A2D's target_kl is SB3 PPO's early stop: past 1.5 x target_kl the expert's epochs end, and the critics'
+    steps with them (none of the second minibatch's: its KL is measured before its step)."""
+
+    def updates(target_kl):
+        model = A2D("MultiInputPolicy", tiger_door(), target_kl=target_kl, seed=0, **{**COMPACT, "n_epochs": 5})
+        sharpen(model.expert)
+        fresh_rollout(model)
+        model.train()
+        return model._n_updates, len(model._trainee_value_losses), model.logger.name_to_value["train/approx_kl"]
+
+    assert updates(None)[:2] == (5, 5 * 2)  # 5 epochs of 2 minibatches
+    n_updates, critic_steps, approx_kl = updates(1e-6)
+    assert (n_updates, critic_steps) == (1, 1)  # one step at theta_old, then the KL of the next minibatch is too large
+    assert approx_kl < 1.5e-6  # the KL of the minibatch that was stepped on
 
 
 class ScaledReward(gym.RewardWrapper):
@@ -259,16 +288,15 @@ def test_advantage_floor_is_scale_free(scale):
 def test_trpo_step_with_divergence_is_accepted():
     """With the divergence in the objective, a weak advantage signal still gives an accepted TRPO step: the step is
     no longer than the quadratic model's maximum, so the divergence it loses never outweighs the gain."""
-    model = A2D(
+    model = A2DTRPO(
         "MultiInputPolicy",
         tiger_door(),
-        expert_update="trpo",
         expert_divergence_coef=5.0,
         normalize_advantage=False,
         ent_coef=0.0,
         beta=0.0,
         seed=0,
-        **COMPACT,
+        **SMALL[A2DTRPO],
     )
     fresh_rollout(model)  # expert and trainee both near uniform: F ~ 0, as at the start of training
     model.rollout_buffer.advantages *= 1e-5 / np.abs(model.rollout_buffer.advantages).max()
@@ -410,7 +438,8 @@ def test_beta_logged_per_iteration():
         "train/clip_fraction",
     ):
         assert np.isfinite(logged[key]), key
-    assert logged["a2d/divergence"] == pytest.approx(model.policy_divergence(), rel=1e-6)
+    assert logged["a2d/divergence"] == pytest.approx(model.divergence_on_buffer(), rel=1e-6)
+    assert "train/divergence" in logged and logged["train/divergence"] > 0  # F on the rollout, in the expert's loss
 
 
 def test_entropy_coefficient_decays():
@@ -456,13 +485,15 @@ def test_trainee_never_reads_privileged_keys():
 # ----- save, load, deploy, determinism -----
 
 
-def test_save_load_round_trip(tmp_path):
-    model = A2D("MultiInputPolicy", tiger_door(), beta=0.5, use_q=True, seed=0, **COMPACT)
+@ALGOS
+def test_save_load_round_trip(tmp_path, algo):
+    model = algo("MultiInputPolicy", tiger_door(), beta=0.5, use_q=True, seed=0, **SMALL[algo])
     model.learn(128)
     obs = {key: np.stack([tiger_door().reset(seed=s)[0][key] for s in range(8)]) for key in ("state", "compact")}
     path = tmp_path / "a2d.zip"
     model.save(path)
-    loaded = A2D.load(path, env=tiger_door())
+    loaded = algo.load(path, env=tiger_door())
+    assert type(loaded) is algo
     for (name, param), (_, loaded_param) in zip(model.policy.state_dict().items(), loaded.policy.state_dict().items()):
         th.testing.assert_close(param, loaded_param, msg=name)
     for name in ("expert.optimizer", "trainee.optimizer", "imitation_optimizer", "q_optimizer"):
@@ -477,6 +508,12 @@ def test_save_load_round_trip(tmp_path):
     )
     assert loaded.beta == model.beta == 0.5 * 0.8**2
     assert loaded.trainee_keys == ("compact",) and loaded.use_q
+    assert loaded.policy.keys == model.policy.keys
+    # The expert update's own arguments come back too
+    if algo is A2D:
+        assert (loaded.n_epochs, loaded.clip_range(1.0), loaded.target_kl) == (2, 0.2, None)
+    else:
+        assert (loaded.n_critic_updates, loaded.target_kl, loaded.cg_damping) == (2, 0.01, 0.1)
     # D is not saved: it refills from the next rollouts
     assert loaded.imitation_buffer.size() == 0
     loaded.learn(64, reset_num_timesteps=False)
@@ -535,21 +572,21 @@ class CountingCallback(BaseCallback):
         self.rollouts += 1
 
 
-@pytest.mark.parametrize("expert_update", ["ppo", "trpo"])
+@ALGOS
 @pytest.mark.parametrize("action_type", ["discrete", "box"])
 @pytest.mark.parametrize("use_q", [False, True])
-def test_learn(expert_update, action_type, use_q):
+def test_learn(algo, action_type, use_q):
     env = make_vec_env(lambda: TargetReachEnv(action_type), n_envs=2, seed=0)
-    model = A2D(
+    epochs = {"n_epochs": 2} if algo is A2D else {"n_critic_updates": 2}
+    model = algo(
         "MultiInputPolicy",
         env,
         trainee_keys=("obs",),
-        expert_update=expert_update,
         use_q=use_q,
         beta=0.5,
         n_steps=32,
         batch_size=32,
-        n_epochs=2,
+        **epochs,
         # Without the divergence term every network must move; with it a TRPO step that gains less than F costs is
         # rightly rejected by the line search on these two tiny iterations (an untrained Q gives ~0 advantages)
         expert_divergence_coef=0.0,
@@ -580,8 +617,10 @@ def test_learn_on_images_with_n_envs():
     assert model.imitation_buffer.size() == 128
 
 
-def test_ail_mode_with_frozen_expert(tmp_path):
-    teacher = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, seed=0, **COMPACT)
+@ALGOS
+def test_ail_mode_with_frozen_expert(tmp_path, algo):
+    # The teacher's file is read whichever expert update saved it
+    teacher = algo("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=1.0, seed=0, **SMALL[algo])
     teacher.learn(128)
     teacher.save(tmp_path / "teacher.zip")
     for expert in (teacher.expert, str(tmp_path / "teacher.zip")):
@@ -633,8 +672,6 @@ def test_bad_input():
         A2D("MultiInputPolicy", env, use_sde=True, **COMPACT)
     with pytest.raises(ValueError, match="'lin_<value>'"):
         A2D("MultiInputPolicy", env, ent_coef="exp_0.1", **COMPACT)
-    with pytest.raises(ValueError, match="expert_update"):
-        A2D("MultiInputPolicy", env, expert_update="sac", **COMPACT)
     with pytest.raises(ValueError, match="expert_divergence_coef must be >= 0"):
         A2D("MultiInputPolicy", env, expert_divergence_coef=-1.0, **COMPACT)
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
@@ -648,6 +685,31 @@ def test_bad_input():
     scheduled = A2D("MultiInputPolicy", env, beta=lambda n: 2.0 if n > 0 else 1.0, **COMPACT)
     with pytest.raises(ValueError, match="beta schedule returned 2.0"):
         scheduled.learn(64)
+
+
+@pytest.mark.parametrize(
+    "algo, name, value, fix",
+    [
+        (A2D, "cg_damping", 0.1, r"argument of A2DTRPO.*A2DTRPO\(\.\.\., cg_damping=\.\.\.\)"),
+        (A2D, "n_critic_updates", 5, "argument of A2DTRPO"),
+        (A2D, "line_search_max_iter", 5, "argument of A2DTRPO"),
+        (A2D, "trust_region_kl", 0.01, r"A2DTRPO\(target_kl=\.\.\.\); A2D's target_kl is PPO's early stop"),
+        (A2D, "expert_update", "trpo", "sb3_a2d.A2DTRPO"),
+        (A2DTRPO, "n_epochs", 5, r"A2DTRPO\(\.\.\., n_critic_updates=\.\.\.\)"),
+        (A2DTRPO, "clip_range", 0.2, "argument of A2D .*target_kl"),
+        (A2DTRPO, "vf_coef", 0.5, "argument of A2D "),
+        (A2DTRPO, "trust_region_kl", 0.01, r"A2DTRPO\(target_kl=\.\.\.\)"),
+        (A2DTRPO, "expert_update", "ppo", "sb3_a2d.A2D "),
+    ],
+)
+def test_each_class_refuses_the_others_arguments(algo, name, value, fix):
+    with pytest.raises(TypeError, match=f"{algo.__name__} does not take {name}: .*{fix}"):
+        algo("MultiInputPolicy", tiger_door(), **{name: value})
+
+
+def test_trpo_bad_input():
+    with pytest.raises(ValueError, match="target_kl, the trust region of the TRPO step, must be > 0"):
+        A2DTRPO("MultiInputPolicy", tiger_door(), target_kl=0.0, **SMALL[A2DTRPO])
 
 
 def test_kl_projection_reduces_divergence():
@@ -666,7 +728,7 @@ def test_kl_projection_reduces_divergence():
     )
     sharpen(model.expert)
     fresh_rollout(model)
-    start = model.policy_divergence()
+    start = model.divergence_on_buffer()
     for _ in range(50):
         model.project_trainee()
     assert start > 0.5 and model.divergence < 0.05 * start

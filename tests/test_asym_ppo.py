@@ -6,7 +6,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
 import a2d_envs  # noqa: F401
-from sb3_a2d import AsymmetricActorCriticPolicy, AsymmetricPPO
+from sb3_a2d import A2D, AsymmetricActorCriticPolicy, AsymmetricKeys, AsymmetricPPO
 from tests.dict_envs import TargetReachEnv
 
 
@@ -74,13 +74,13 @@ def test_save_load_and_deploy_on_actor_keys_only(tmp_path):
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match="not found: \\['depth'\\]"):
+    with pytest.raises(ValueError, match=r"The actor reads .*\['depth'\] are missing from the observation space.*actor_keys"):
         AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("depth",))
     with pytest.raises(ValueError, match="given twice"):
         AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("image",), policy_kwargs=dict(actor_keys=("state",)))
     with pytest.raises(ValueError, match="cannot share"):
         AsymmetricPPO("MultiInputPolicy", tiger_door(), policy_kwargs=dict(share_features_extractor=True))
-    with pytest.raises(ValueError, match="needs a Dict observation space"):
+    with pytest.raises(ValueError, match="need a Dict observation space"):
         AsymmetricActorCriticPolicy(gym.spaces.Box(0, 1, (3,)), gym.spaces.Discrete(2), lambda _: 3e-4)
     # Keys given only in policy_kwargs are honoured
     model = AsymmetricPPO(
@@ -106,3 +106,22 @@ def test_actor_and_critic_extractors_can_differ():
     assert model.policy.pi_features_extractor.features_dim == 32
     assert type(model.policy.vf_features_extractor).__name__ == "CombinedExtractor"
     assert model.policy.vf_features_extractor.features_dim == 30  # Tiger Door's state vector
+
+
+def test_one_owner_and_one_check_of_the_keys():
+    """AsymmetricPPO and A2D keep their keys in their policy's AsymmetricKeys and check them with the same code:
+    a missing key gets the same error from both, and from an observation that lacks it."""
+    model = AsymmetricPPO("MultiInputPolicy", tiger_door(), n_steps=64)
+    assert model.policy.keys == AsymmetricKeys(actor=("image",), critic=("state",))
+    assert (model.actor_keys, model.critic_keys) == (model.policy.keys["actor"], model.policy.keys["critic"])
+    a2d = A2D("MultiInputPolicy", tiger_door(), n_steps=64)
+    assert a2d.policy.keys == AsymmetricKeys(expert=("state", "image"), trainee=("image",))
+    message = r"The {} reads the observation keys \['depth'\], but \['depth'\] are missing from the observation space"
+    with pytest.raises(ValueError, match=message.format("actor")):
+        AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("depth",))
+    with pytest.raises(ValueError, match=message.format("trainee")):
+        A2D("MultiInputPolicy", tiger_door(), trainee_keys=("depth",))
+    with pytest.raises(ValueError, match=r"The trainee reads .*\['image'\] are missing from the observation \("):
+        a2d.predict({"state": np.zeros(30, dtype=np.float32)})
+    with pytest.raises(ValueError, match="reads no observation key"):
+        AsymmetricKeys(actor=(), critic=("state",))

@@ -24,7 +24,9 @@ from sb3_a2d.experiments.provenance import jsonable
 from sb3_a2d.experiments.runner import (
     PROGRESS_COLUMNS,
     RunSpec,
+    comparable,
     default_budget,
+    differing_hyperparams,
     plan_runs,
     resolve,
     run,
@@ -32,7 +34,8 @@ from sb3_a2d.experiments.runner import (
 )
 
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
-TINY += ["--final-eval-episodes", "20", "--set", "n_epochs=2"]
+# A2DTRPO (the gridworlds' A2D and AIL) fits its critics for n_critic_updates epochs
+TINY += ["--final-eval-episodes", "20", "--set", "n_critic_updates=2"]
 
 
 @pytest.fixture(autouse=True)
@@ -55,7 +58,7 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     main(["run", "--env", "TigerDoor", "--methods", "a2d_compact,ail", "--workers", "2", "--out", str(out), *TINY])
     # AIL needs the RL (MDP) expert of the same env and seed: the runner added that run
     runs = {folder.parent.name: folder for folder in out.glob("TigerDoor/*/seed_0")}
-    assert set(runs) == {"rl_mdp", "ail@n_epochs=2", "a2d_compact@n_epochs=2"}
+    assert set(runs) == {"rl_mdp", "ail@n_critic_updates=2", "a2d_compact@n_critic_updates=2"}
     assert not list(out.glob("**/*.partial"))
     for name, folder in runs.items():
         rows = read_progress(folder)
@@ -70,11 +73,11 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     assert (expert / "expert.zip").is_file()
     expert_interactions = json.loads((expert / "expert.json").read_text())["interactions"]
     assert expert_interactions == 2048  # the first rollout end at or past --expert-budget 1024 (8 envs x 256)
-    ail = read_progress(runs["ail@n_epochs=2"])
+    ail = read_progress(runs["ail@n_critic_updates=2"])
     # AIL's curve starts where its expert's training ended; beta drops to 0 after the first iteration
     assert int(ail[0]["interactions"]) == expert_interactions
     assert float(ail[0]["beta"]) == 1.0 and float(ail[-1]["beta"]) == 0.0
-    a2d = read_progress(runs["a2d_compact@n_epochs=2"])
+    a2d = read_progress(runs["a2d_compact@n_critic_updates=2"])
     assert float(a2d[-1]["beta"]) == pytest.approx(0.8)  # one iteration of 2048 steps: beta x0.8
     assert np.isfinite(float(a2d[-1]["divergence"])) and np.isfinite(float(a2d[-1]["expert_return"]))
 
@@ -90,14 +93,14 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     weights = PPO.load(expert / "expert.zip").policy.state_dict()
     kept = {name: (runs["rl_mdp"] / name).read_bytes() for name in ("progress.csv", "result.json")}
     shutil.rmtree(expert)
-    shutil.rmtree(runs["ail@n_epochs=2"])
+    shutil.rmtree(runs["ail@n_critic_updates=2"])
     main(["run", "--env", "TigerDoor", "--methods", "ail", "--out", str(out), *TINY])
     assert "Remaking the expert of 1 finished RL (MDP) run(s)" in capsys.readouterr().out
     assert kept == {name: (runs["rl_mdp"] / name).read_bytes() for name in kept}
     remade = PPO.load(expert / "expert.zip").policy.state_dict()
     assert all(th.equal(weights[name], remade[name]) for name in weights)
     assert json.loads((expert / "expert.json").read_text())["interactions"] == expert_interactions
-    assert (runs["ail@n_epochs=2"] / "result.json").is_file()
+    assert (runs["ail@n_critic_updates=2"] / "result.json").is_file()
 
     # Finished runs made with other settings are not mixed into this command's runs
     with pytest.raises(SystemExit, match="was run with other settings \\(eval_freq 1024 there, 2048 asked\\)"):
@@ -107,7 +110,7 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     gridworld_main(["plot", "--results", str(out), "--out", str(report)])
     assert (report / "gridworld_TigerDoor.png").stat().st_size > 10_000
     table = (report / "gridworld.md").read_text()
-    for label in ("RL (MDP)", "AIL, n_epochs=2", "A2D (Compact), n_epochs=2"):
+    for label in ("RL (MDP)", "AIL, n_critic_updates=2", "A2D (Compact), n_critic_updates=2"):
         assert f"| TigerDoor | {label} |" in table
     assert "stale" not in table.split("| stale runs |")[1]  # none of these runs is stale
     seconds = sum(json.loads((folder / "result.json").read_text())["wall_clock_s"] for folder in runs.values())
@@ -227,6 +230,26 @@ def test_every_family_method_resolves():
             for method in family.methods:
                 record = resolve(family.name, env, method).record()
                 assert json.loads(json.dumps(record)) == record
+
+
+def test_results_recorded_before_a2dtrpo_compare_with_todays_entries():
+    """Runs recorded A2D's TRPO update as ``algo: a2d`` with ``expert_update: trpo``: the report reads them under
+    today's names (``a2d_trpo``, A2DTRPO's arguments), so that they are not stale for the rename alone."""
+    for method in ("a2d_compact", "ail"):
+        today = resolve("gridworld", "TigerDoor", method).record()
+        assert today["algo"] == "a2d_trpo"
+        recorded = {**today, "algo": "a2d", "hyperparams": {**today["hyperparams"], "expert_update": "trpo"}}
+        assert differing_hyperparams(comparable(recorded), comparable(today)) == []
+    # The step's arguments under their old names; PPO's early stop, which the TRPO step did not read, is dropped
+    old = {"algo": "a2d", "hyperparams": {"expert_update": "trpo", "trust_region_kl": 0.02, "n_epochs": 5, "target_kl": 0.1}}
+    assert comparable(old) == {"algo": "a2d_trpo", "target_kl": 0.02, "n_critic_updates": 5}
+    # The PPO update is A2D's, as before
+    assert comparable({"algo": "a2d", "hyperparams": {"expert_update": "ppo", "n_epochs": 5}}) == {
+        "algo": "a2d",
+        "n_epochs": 5,
+    }
+    # and a record that names a TRPO setting today differs from one without it
+    assert differing_hyperparams(comparable(old), {"algo": "a2d_trpo", "n_critic_updates": 5}) == ["target_kl"]
 
 
 def test_jsonable():

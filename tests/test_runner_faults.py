@@ -31,6 +31,9 @@ REPO = Path(__file__).resolve().parent.parent
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "800"]
 TINY += ["--final-eval-episodes", "10", "--set", "n_epochs=2"]
 TINY_ROWS = 2
+#: AIL's runs take no --set: their expert is frozen, so no epochs are run (and A2DTRPO, the gridworlds' A2D, has
+#: n_critic_updates instead of n_epochs)
+TINY_AIL = TINY[: TINY.index("--set")]
 #: Seconds within which every process of a killed command must be gone
 DEATH_SECONDS = 5.0
 
@@ -121,7 +124,8 @@ def fake_commit(spec: RunSpec) -> None:
 
 
 def tiny_specs(out: Path, methods: str = "rl_compact", seeds: int = 1) -> list[RunSpec]:
-    argv = ["--env", "TigerDoor", "--methods", methods, "--seeds", str(seeds), "--out", str(out), *TINY]
+    tiny = TINY_AIL if methods == "ail" else TINY
+    argv = ["--env", "TigerDoor", "--methods", methods, "--seeds", str(seeds), "--out", str(out), *tiny]
     args = runner.run_parser().parse_args(argv)
     return plan_runs(args)
 
@@ -436,7 +440,7 @@ def test_kill_in_the_commit_window(tmp_path, capsys, when):
 def test_two_commands_on_one_folder_train_each_run_once(tmp_path):
     out = tmp_path / "results"
     argv = [sys.executable, "-m", "sb3_a2d.experiments", "run", "--env", "TigerDoor", "--methods", "ail"]
-    argv += ["--out", str(out), *TINY]
+    argv += ["--out", str(out), *TINY_AIL]
     logs = [tmp_path / f"command_{index}.log" for index in (0, 1)]
     processes = [start(argv, log) for log in logs]
     try:
@@ -450,5 +454,5 @@ def test_two_commands_on_one_folder_train_each_run_once(tmp_path):
     trained = [int(output.split(": trained ")[1].split(",")[0]) for output in outputs]
     # RL (MDP) and AIL: each trained by one command, never twice; both commands return with both runs finished
     assert sum(trained) == 2, outputs
-    for method in ("rl_mdp", "ail@n_epochs=2"):
+    for method in ("rl_mdp", "ail"):
         assert_complete(out / "TigerDoor" / method / "seed_0")

@@ -1,5 +1,5 @@
 """Tests of the rl-zoo3 glue: ``python -m sb3_a2d.train``/``enjoy``, the loader API, the YAML entries, the A2D
-sampler and the shared Optuna storage.
+samplers and the shared Optuna storage.
 
 rl-zoo's entry points parse ``sys.argv`` and create run folders, so training, resuming, replaying and tuning run in
 subprocesses inside a temporary folder, on tiny budgets (episodes truncated at 10 steps, 64 steps per iteration).
@@ -27,7 +27,7 @@ from rl_zoo3.utils import SimpleLinearSchedule
 from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_a2d import A2D
+from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 from sb3_a2d.zoo import (
     ZOO_ALGORITHMS,
@@ -38,15 +38,17 @@ from sb3_a2d.zoo import (
     load_zoo_config,
     register_zoo_algorithms,
     sample_a2d_params,
+    sample_a2d_trpo_params,
 )
 from sb3_a2d.zoo.cli import enjoy, enjoy_arguments, train, train_arguments
 
 REPO = Path(__file__).resolve().parent.parent
 TIGER_DOOR = "a2d_envs/TigerDoor-v0"
+CARTPOLE = "a2d_envs/CartPole-HiddenVelocity-v0"
 #: A run of a few seconds: 2 iterations of 64 steps in one env, episodes cut at 10 steps, one torch thread
 TINY_RUN = [
     "--env", TIGER_DOOR, "-n", "128", "--seed", "0", "--num-threads", "1", "--env-kwargs", "max_steps:10",
-    "-params", "n_envs:1", "n_steps:64", "batch_size:32", "n_epochs:1", "imitation_buffer_size:128",
+    "-params", "n_envs:1", "n_steps:64", "batch_size:32", "n_critic_updates:1", "imitation_buffer_size:128",
 ]  # fmt: skip
 STUDY = "a2d-tiger-door"
 
@@ -67,10 +69,10 @@ def _env() -> dict:
 
 def optimize_args(storage: Path, n_trials: int, n_timesteps: int = 128) -> list[str]:
     return [
-        "--algo", "a2d", "--env", TIGER_DOOR, "-optimize", "--n-trials", str(n_trials), "-n", str(n_timesteps),
+        "--algo", "a2d_trpo", "--env", TIGER_DOOR, "-optimize", "--n-trials", str(n_trials), "-n", str(n_timesteps),
         "--n-evaluations", "1", "--eval-episodes", "2", "--sampler", "random", "--pruner", "none", "--no-optim-plots",
         "--num-threads", "1", "--storage", str(storage), "--study-name", STUDY, "--env-kwargs", "max_steps:10",
-        "-params", "n_envs:1", "batch_size:32", "n_epochs:1",
+        "-params", "n_envs:1", "batch_size:32", "n_critic_updates:1",
     ]  # fmt: skip
 
 
@@ -91,10 +93,9 @@ def yaml_entries() -> list[tuple[str, str]]:
 
 
 def test_loader_applies_rl_zoo_conversions():
-    config = load_zoo_config("a2d", TIGER_DOOR)
-    assert config.config_file == default_config_file("a2d", TIGER_DOOR)
+    config = load_zoo_config("a2d_trpo", TIGER_DOOR)
+    assert config.config_file == default_config_file("a2d_trpo", TIGER_DOOR)
     assert config.n_timesteps == 100_000 and config.n_envs == 8 and config.hyperparams["n_steps"] == 256
-    assert config.hyperparams["expert_update"] == "trpo"
     assert config.hyperparams["trainee_keys"] == ["image"]
     # The policy_kwargs string is evaluated as rl-zoo does; A2DPolicy resolves the dotted class path itself
     trainee_kwargs = config.hyperparams["policy_kwargs"]["trainee_kwargs"]
@@ -105,14 +106,19 @@ def test_loader_applies_rl_zoo_conversions():
     assert not config.deterministic_eval  # the gridworlds are evaluated stochastically
 
     # Overrides as -params gives them, converted the same way: schedules, constants
-    kwargs = load_hyperparameters("a2d", TIGER_DOOR, hyperparams={"learning_rate": "lin_1e-3", "clip_range": 0.1})
+    kwargs = load_hyperparameters("a2d_trpo", TIGER_DOOR, hyperparams={"learning_rate": "lin_1e-3", "target_kl": 0.02})
     assert isinstance(kwargs["learning_rate"], SimpleLinearSchedule)
     assert kwargs["learning_rate"](0.5) == pytest.approx(5e-4)
+    assert kwargs["target_kl"] == 0.02
+    kwargs = load_hyperparameters("a2d", CARTPOLE, hyperparams={"clip_range": 0.1})
     assert isinstance(kwargs["clip_range"], ConstantSchedule) and kwargs["clip_range"](0.3) == pytest.approx(0.1)
     with pytest.raises(ValueError, match="Did you mean a2d_envs/TigerDoor-v0"):
-        load_hyperparameters("a2d", "a2d_envs/TigerDor-v0")
+        load_hyperparameters("a2d_trpo", "a2d_envs/TigerDor-v0")
     with pytest.raises(ValueError, match="Hyperparameters not found for a2d-CartPole-v1"):
         load_hyperparameters("a2d", "CartPole-v1")
+    # The gridworlds' entries are A2DTRPO's
+    with pytest.raises(ValueError, match="Hyperparameters not found for a2d-a2d_envs/TigerDoor-v0"):
+        load_hyperparameters("a2d", TIGER_DOOR)
 
 
 def test_loader_env_kwargs_reach_training_and_evaluation_envs():
@@ -131,6 +137,7 @@ def test_loader_env_kwargs_reach_training_and_evaluation_envs():
 
 def test_default_config_file():
     assert default_config_file("a2d", TIGER_DOOR) == str(config_folder() / "a2d.yml")
+    assert default_config_file("a2d_trpo", TIGER_DOOR) == str(config_folder() / "a2d_trpo.yml")
     assert default_config_file("ppo", TIGER_DOOR) == str(config_folder() / "ppo.yml")
     assert default_config_file("ppo", "CartPole-v1") is None  # rl-zoo's own hyperparams/ppo.yml
     # The package's folder is the repository's zoo_configs/ (through the symlink in a checkout)
@@ -159,7 +166,7 @@ def test_every_yaml_entry_builds(algo, env_id):
         if algo == "a2d":
             assert list(model.trainee.observation_space.spaces) == [trainee_key]
             assert sorted(model.expert.observation_space.spaces) == sorted(["state", trainee_key])
-            assert model.expert_update == "ppo" and model.expert_divergence_coef == 1.0
+            assert type(model) is A2D and model.expert_divergence_coef == 1.0
         elif algo == "asym_ppo":
             assert model.actor_keys == (trainee_key,) and model.critic_keys == ("state",)
         else:
@@ -169,15 +176,15 @@ def test_every_yaml_entry_builds(algo, env_id):
             assert isinstance(extractor, SmallCNNCombinedExtractor)
         return
     # Every policy that reads the image does so through the small CNN
-    if algo == "a2d":
+    if algo in ("a2d", "a2d_trpo"):
         assert list(model.trainee.observation_space.spaces) == ["image"]
         # The state shows everything the image does: the expert reads it alone
         assert list(model.expert.observation_space.spaces) == ["state"]
         assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
         assert not model.use_q  # with the divergence term Tiger Door 1 needs no Q function
         assert model.expert_divergence_coef == 1.0  # keeps the expert where the trainee can follow it
-        # TRPO, the paper's update, for the gridworlds; the default, PPO, for driving
-        assert model.expert_update == ("ppo" if "OccludedPedestrian" in env_id else "trpo")
+        # TRPO, the paper's update, for the gridworlds (a2d_trpo.yml); PPO for driving (a2d.yml)
+        assert type(model) is (A2D if "OccludedPedestrian" in env_id else A2DTRPO)
     elif algo == "asym_ppo":
         assert model.actor_keys == ("image",) and model.critic_keys == ("state",)
         assert isinstance(model.policy.pi_features_extractor, SmallCNNCombinedExtractor)
@@ -187,20 +194,23 @@ def test_every_yaml_entry_builds(algo, env_id):
 
 
 def test_every_env_has_an_entry_for_every_algorithm():
-    for algo in ("a2d", "ppo", "asym_ppo"):
-        assert {env_id for name, env_id in yaml_entries() if name == algo} == set(a2d_envs.GRIDWORLD_IDS) | set(
-            a2d_envs.DRIVING_IDS
-        ) | set(a2d_envs.EXTERNAL_IDS)
+    every_id = set(a2d_envs.GRIDWORLD_IDS) | set(a2d_envs.DRIVING_IDS) | set(a2d_envs.EXTERNAL_IDS)
+    for algo in ("ppo", "asym_ppo"):
+        assert {env_id for name, env_id in yaml_entries() if name == algo} == every_id
+    # A2D's: the gridworlds with the TRPO expert update, the other envs with the PPO one
+    a2d_ids = {env_id for name, env_id in yaml_entries() if name == "a2d"}
+    a2d_trpo_ids = {env_id for name, env_id in yaml_entries() if name == "a2d_trpo"}
+    assert a2d_trpo_ids == set(a2d_envs.GRIDWORLD_IDS) and a2d_ids == every_id - a2d_trpo_ids
 
 
 def test_normalization_never_touches_images():
-    config = load_zoo_config("a2d", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs=True, norm_reward=False)"})
+    config = load_zoo_config("a2d_trpo", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs=True, norm_reward=False)"})
     env = config.make_vec_env()
     normalizer = env.venv  # VecTransposeImage(VecNormalize(...)), as rl-zoo stacks them
     assert isinstance(normalizer, VecNormalize)
     assert sorted(normalizer.norm_obs_keys) == ["compact", "state"]
     assert env.reset()["image"].dtype == np.uint8
-    config = load_zoo_config("a2d", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs_keys=['state', 'image'])"})
+    config = load_zoo_config("a2d_trpo", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs_keys=['state', 'image'])"})
     with pytest.raises(ValueError, match=r"image key\(s\) \['image'\]"):
         config.make_vec_env()
 
@@ -220,15 +230,19 @@ def test_sampler_and_converter_agree_and_build():
         "imitation_buffer_size_pow": 11,
         "n_steps_pow": 8,
     }
-    trial = optuna.trial.FixedTrial(params)
-    sampled = sample_a2d_params(trial, n_actions=0, n_envs=1, additional_args={})
-    assert sampled == convert_a2d_params(params)  # --trial-id reloads a trial through the converter
-    assert sampled["gae_lambda"] == pytest.approx(0.95)
-    assert sampled["n_steps"] == 256 and sampled["imitation_buffer_size"] == 2048
-    model = A2D(env=TIGER_DOOR, **{**load_hyperparameters("a2d", TIGER_DOOR), **sampled})
-    assert (model.n_steps, model.imitation_buffer.buffer_size, model.beta_decay) == (256, 2048, 0.7)
-    assert model.expert_divergence_coef == 2.0
-    assert model.gae_lambda == pytest.approx(0.95)
+    for algo, sampler, extra in ((A2D, sample_a2d_params, {}), (A2DTRPO, sample_a2d_trpo_params, {"target_kl": 0.02})):
+        trial = optuna.trial.FixedTrial({**params, **extra})
+        sampled = sampler(trial, n_actions=0, n_envs=1, additional_args={})
+        assert sampled == convert_a2d_params({**params, **extra})  # --trial-id reloads a trial through the converter
+        assert sampled["gae_lambda"] == pytest.approx(0.95)
+        assert sampled["n_steps"] == 256 and sampled["imitation_buffer_size"] == 2048
+        name = "a2d" if algo is A2D else "a2d_trpo"
+        env_id = CARTPOLE if algo is A2D else TIGER_DOOR
+        model = algo(env=env_id, **{**load_hyperparameters(name, env_id), **sampled})
+        assert (model.n_steps, model.imitation_buffer.buffer_size, model.beta_decay) == (256, 2048, 0.7)
+        assert model.expert_divergence_coef == 2.0
+        assert model.gae_lambda == pytest.approx(0.95)
+    assert model.target_kl == 0.02  # A2DTRPO's trust region
 
 
 def test_registration():
@@ -236,7 +250,7 @@ def test_registration():
     for name in ZOO_ALGORITHMS:
         assert name in rl_zoo3.ALGOS
         assert name in rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER
-    assert rl_zoo3.ALGOS["a2d"] is A2D
+    assert (rl_zoo3.ALGOS["a2d"], rl_zoo3.ALGOS["a2d_trpo"], rl_zoo3.ALGOS["asym_ppo"]) == (A2D, A2DTRPO, AsymmetricPPO)
 
 
 # ----- command lines -----
@@ -279,27 +293,30 @@ def test_unknown_algorithm_or_env_gives_rl_zoo_error(capsys, tmp_path, monkeypat
 
 
 def test_train_load_export_resume_enjoy(tmp_path, monkeypatch, capsys):
-    result = run_module("sb3_a2d.train", "--algo", "a2d", *TINY_RUN, "--eval-freq", "64", "--eval-episodes", "2", cwd=tmp_path)
-    run_folder = tmp_path / "logs" / "a2d" / "a2d_envs-TigerDoor-v0_1"
+    result = run_module(
+        "sb3_a2d.train", "--algo", "a2d_trpo", *TINY_RUN, "--eval-freq", "64", "--eval-episodes", "2", cwd=tmp_path
+    )
+    run_folder = tmp_path / "logs" / "a2d_trpo" / "a2d_envs-TigerDoor-v0_1"
     model_path = run_folder / "a2d_envs-TigerDoor-v0.zip"
     assert model_path.is_file() and (run_folder / "best_model.zip").is_file()
     # The evaluation logs the expert's return too (SB3's stdout table, under eval/), and the run ends with a summary
     logged = [float(match) for match in re.findall(r"\|\s+expert_return\s+\|\s+(\S+)\s+\|", result.stdout)]
     assert len(logged) == 2 and all(-20.0 <= value <= 18.0 for value in logged)
-    summary = result.stdout[result.stdout.index("Final evaluation of a2d") :]
+    summary = result.stdout[result.stdout.index("Final evaluation of a2d_trpo") :]
     assert "100 episodes, stochastic actions" in summary
     for name in ("trainee return:", "expert return:"):
         value = float(summary.split(name)[1].split()[0])
         assert -20.0 <= value <= 18.0  # 10-step episodes: between ten step costs and a goal
     assert str(Path("logs") / "tensorboard" / "a2d_envs-TigerDoor-v0") in summary
-    assert list((tmp_path / "logs" / "tensorboard" / "a2d_envs-TigerDoor-v0").glob("A2D_1/events.out.tfevents.*"))
+    assert list((tmp_path / "logs" / "tensorboard" / "a2d_envs-TigerDoor-v0").glob("A2DTRPO_1/events.out.tfevents.*"))
+    assert "A2DTRPO.load(" in summary
     evaluations = np.load(run_folder / "evaluations.npz")
     assert list(evaluations["timesteps"]) == [64, 128]
 
-    model = A2D.load(model_path, device="cpu")
+    model = A2DTRPO.load(model_path, device="cpu")
     assert model.num_timesteps == 128 and model._n_iterations == 2
     assert model.beta == pytest.approx(0.8**2)
-    assert model.expert_update == "trpo" and model.trainee_keys == ("image",)
+    assert model.n_critic_updates == 1 and model.trainee_keys == ("image",)
     model.save_trainee(tmp_path / "trainee")
     trainee = type(model.trainee).load(tmp_path / "trainee", device="cpu")
     obs = model.trainee.observation_space.sample()
@@ -311,13 +328,13 @@ def test_train_load_export_resume_enjoy(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     n_threads = th.get_num_threads()
     try:
-        train(["--algo", "a2d", *TINY_RUN, "--eval-freq", "-1", "--no-progress", "-i", str(model_path)])
-        resumed = A2D.load(run_folder.parent / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu")
+        train(["--algo", "a2d_trpo", *TINY_RUN, "--eval-freq", "-1", "--no-progress", "-i", str(model_path)])
+        resumed = A2DTRPO.load(run_folder.parent / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu")
         assert resumed._n_iterations == 4 and resumed.beta == pytest.approx(0.8**4)
         capsys.readouterr()
 
         # enjoy replays the trainee: it runs on observations that hold the image alone
-        enjoy(["--algo", "a2d", "--env", TIGER_DOOR, "--exp-id", "1", "-n", "40", "--no-render",
+        enjoy(["--algo", "a2d_trpo", "--env", TIGER_DOOR, "--exp-id", "1", "-n", "40", "--no-render",
                "--env-kwargs", "observation_keys:['image']", "max_steps:10"])  # fmt: skip
     finally:
         th.set_num_threads(n_threads)
@@ -341,11 +358,11 @@ def test_optimize_two_trials(tmp_path, monkeypatch):
     for trial in trials:
         assert set(trial.params) == {
             "beta_decay", "one_minus_gae_lambda", "ent_coef", "expert_divergence_coef", "learning_rate",
-            "imitation_learning_rate", "imitation_epochs", "imitation_buffer_size_pow", "n_steps_pow",
+            "imitation_learning_rate", "imitation_epochs", "imitation_buffer_size_pow", "n_steps_pow", "target_kl",
         }  # fmt: skip
         assert -20.0 <= trial.value <= 18.0
         assert trial.user_attrs["n_steps"] == 2 ** trial.params["n_steps_pow"]
-    assert list((tmp_path / "logs" / "a2d").glob("report_a2d_envs-TigerDoor-v0_2-trials-128-random-none_*.csv"))
+    assert list((tmp_path / "logs" / "a2d_trpo").glob("report_a2d_envs-TigerDoor-v0_2-trials-128-random-none_*.csv"))
 
 
 def test_two_workers_share_a_journal_storage_and_survive_a_killed_worker(tmp_path):
@@ -399,5 +416,12 @@ def test_wheel_ships_the_zoo_configs(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     for path in (REPO / "zoo_configs").glob("*.yml"):
         assert f"sb3_a2d/zoo_configs/{path.name}" in names
-    for module in ("sb3_a2d/zoo/config.py", "sb3_a2d/a2d/a2d.py", "sb3_a2d/common/callbacks.py", "sb3_a2d/train.py"):
+    for module in (
+        "sb3_a2d/zoo/config.py",
+        "sb3_a2d/a2d/a2d.py",
+        "sb3_a2d/a2d_trpo/a2d_trpo.py",
+        "sb3_a2d/common/a2d_algorithm.py",
+        "sb3_a2d/common/callbacks.py",
+        "sb3_a2d/train.py",
+    ):
         assert module in names

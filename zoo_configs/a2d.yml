@@ -1,43 +1,9 @@
-# A2D (sb3_a2d.A2D) through rl-zoo: `python -m sb3_a2d.train --algo a2d --env <id>`.
+# A2D (sb3_a2d.A2D, the PPO expert update) through rl-zoo: `python -m sb3_a2d.train --algo a2d --env <id>`.
+# The paper's gridworlds use the TRPO expert update: their entries are in a2d_trpo.yml (`--algo a2d_trpo`).
 #
 # Each entry holds only what is specific to its env; every other argument is the constructor's default, which is
 # chosen for the algorithm, not for an env. `beta` stays out of the entries because `-i` (resume) passes the
-# entry's values over the saved model's. 2048 interactions per iteration as 8 envs x 256 steps, which batches the
-# rollout's network calls.
-#
-# The paper's gridworlds: the env returns all three views (state, compact, image); the expert reads the
-# privileged `state`, the trainee the deployable noisy `image` through the small CNN, whose patches are the
-# gridworlds' 6-px cells. Variants from the command line, e.g. the compact trainee:
-# -params trainee_keys:"['compact']"
-# - expert_reads_trainee_keys: false: the state is a one-hot of everything the views show, so reading the image
-#   would only cost the expert a CNN.
-# - expert_update: trpo, the paper's update for the gridworlds: with the default PPO update the expert learns to
-#   exploit Frozen Lake's hidden ice and the trainee's average of it walks onto the ice, with the PPO epochs
-#   stopped early at TRPO's KL and with a stronger divergence term too (the A2D results page shows the runs).
-
-a2d_envs/FrozenLake-v0: &gridworld
-  n_timesteps: !!float 2e5
-  policy: MultiInputPolicy
-  expert_keys: [state]
-  trainee_keys: [image]
-  expert_reads_trainee_keys: false
-  expert_update: trpo
-  n_envs: 8
-  n_steps: 256
-  policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
-
-a2d_envs/TigerDoor-v0:
-  <<: *gridworld
-  n_timesteps: !!float 1e5
-
-a2d_envs/TigerDoor1-v0:
-  <<: *gridworld
-
-a2d_envs/TigerDoor2-v0:
-  <<: *gridworld
-
-a2d_envs/TigerDoor3-v0:
-  <<: *gridworld
+# entry's values over the saved model's. 8 envs x `n_steps` batch the rollout's network calls.
 
 # The occluded-pedestrian scenario (highway-env; `pip install -e ".[driving]"`): the expert reads the privileged
 # `state` (the child's position included), the trainee the 48x48 occluded `image`, in which the child is a 4x4-px

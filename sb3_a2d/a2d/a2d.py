@@ -1,169 +1,56 @@
-"""A2D: adaptive asymmetric DAgger (Warrington et al., "Robust Asymmetric Learning in POMDPs", ICML 2021)."""
+"""A2D: adaptive asymmetric DAgger (Warrington et al., "Robust Asymmetric Learning in POMDPs", ICML 2021), with the
+expert updated by PPO's clipped surrogate."""
 
-import copy
-import warnings
 from collections.abc import Sequence
 from typing import Any, Callable, ClassVar, Optional, TypeVar, Union
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
-from sb3_contrib.common.utils import conjugate_gradient_solver, flat_grad
-from stable_baselines3.common.buffers import RolloutBuffer
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.distributions import Distribution, kl_divergence
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
-from stable_baselines3.common.save_util import load_from_zip_file
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, PyTorchObs, Schedule
-from stable_baselines3.common.utils import FloatSchedule, LinearSchedule, explained_variance, obs_as_tensor
-from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule
 from torch.nn import functional as F
 
 from sb3_a2d.a2d.policies import MultiInputPolicy
-from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer, ImitationBuffer
-from sb3_a2d.common.asymmetric.policies import A2DPolicy, actor_parameters, sub_space
+from sb3_a2d.common.a2d_algorithm import A2DAlgorithm, latent_and_value
+from sb3_a2d.common.asymmetric.policies import A2DPolicy
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 
 SelfA2D = TypeVar("SelfA2D", bound="A2D")
 
-#: Below this, beta is set to exactly 0 so the expert stops acting (and the gradient becomes unbiased)
-BETA_EPSILON = 1e-3
+#: The arguments of the TRPO expert update
+_TRPO_ARGUMENTS = ("n_critic_updates", "cg_max_steps", "cg_damping", "line_search_shrinking_factor", "line_search_max_iter")
 
 
-def mixture_log_prob(expert_log_prob: th.Tensor, trainee_log_prob: th.Tensor, beta: float) -> th.Tensor:
-    """log pi_beta(a | s, b) = log(beta pi_theta(a | s) + (1 - beta) pi_psi(a | b)), computed stably."""
-    if beta >= 1.0:
-        return expert_log_prob
-    if beta <= 0.0:
-        return trainee_log_prob
-    return th.logaddexp(expert_log_prob + np.log(beta), trainee_log_prob + np.log1p(-beta))
+class A2D(A2DAlgorithm):
+    """Adaptive Asymmetric DAgger (A2D), paper Algorithm 1, with the expert updated by PPO's clipped surrogate (the
+    paper's update for driving); :class:`~sb3_a2d.A2DTRPO` updates it with a TRPO step instead.
 
-
-def latent_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
-    """The actor's latent and the value of ``policy`` from a single pass through its features extractor.
-
-    Same computation as ``ActorCriticPolicy.forward`` (Stable-Baselines3, MIT), stopping before the distribution.
-    """
-    features = policy.extract_features(obs)
-    if policy.share_features_extractor:
-        latent_pi, latent_vf = policy.mlp_extractor(features)
-    else:
-        pi_features, vf_features = features
-        latent_pi = policy.mlp_extractor.forward_actor(pi_features)
-        latent_vf = policy.mlp_extractor.forward_critic(vf_features)
-    return latent_pi, policy.value_net(latent_vf).flatten()
-
-
-def actor_latent(policy: ActorCriticPolicy, obs: PyTorchObs) -> th.Tensor:
-    """The actor's latent of ``policy``, as ``ActorCriticPolicy.get_distribution`` computes it (no critic pass)."""
-    return policy.mlp_extractor.forward_actor(BasePolicy.extract_features(policy, obs, policy.pi_features_extractor))
-
-
-class A2D(OnPolicyAlgorithm):
-    """Adaptive Asymmetric DAgger (A2D), paper Algorithm 1.
-
-    An expert pi_theta(a | s) that reads privileged keys of a Dict observation (``expert_keys``, e.g. the true
-    state) is trained, with an importance-weighted policy gradient, to maximise the return of a trainee
-    pi_psi(a | b) that reads only deployable keys (``trainee_keys``, e.g. an image), while the trainee imitates it.
-    Each iteration runs three steps:
-
-    1. :meth:`gather_under_mixture`: ``n_steps`` steps per env under pi_beta = beta pi_theta + (1 - beta) pi_psi;
-       GAE on V_beta = beta V_theta(s) + (1 - beta) V_psi(b); observations join the imitation buffer D;
-    2. :meth:`refine_expert`: the A2D gradient, eq. ``a2d_update``,
-       E[pi_theta(a|s) / pi_beta(a|s,b) * A * grad log pi_theta(a|s)], through PPO's clipped surrogate or a TRPO
-       step; both value functions regress on the same returns, each on its own keys;
-    3. :meth:`project_trainee`: minimise KL(pi_theta(.|s) || pi_psi(.|b)) over D (the AIL step).
-
-    Then beta is multiplied by ``beta_decay`` (and set to 0 below 1e-3).
-    ``A2D(..., beta=1.0, beta_decay=1.0, expert_divergence_coef=0.0)`` is plain TRPO/PPO of the expert in the MDP
-    (the paper's RL (MDP)); with the default ``expert_divergence_coef`` the expert is also pulled to the trainee.
-    ``A2D(..., train_expert=False, expert=...)`` is the AIL baseline: asymmetric DAgger with a frozen expert,
-    beta = 1 for the first iteration and 0 after.
-
-    Acting (``predict``) uses the trainee, which needs only the trainee's keys; ``save_trainee`` exports it as a
-    plain SB3 policy. The imitation buffer D is not saved: after ``load`` it refills from new rollouts.
+    Each iteration gathers a rollout under the mixture of expert and trainee (:meth:`gather_under_mixture`),
+    refines the expert on it (:meth:`refine_expert`: ``n_epochs`` passes of minibatches of ``batch_size`` over
+    PPO's clipped surrogate of the importance-weighted A2D gradient, with the value loss and the entropy bonus, as
+    SB3's PPO) and projects the trainee onto the expert (:meth:`project_trainee`); see
+    :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm` for the algorithm and the arguments not listed here.
 
     :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
     :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
-    :param expert_keys: Privileged observation keys the expert reads (e.g. the simulator's state)
-    :param trainee_keys: Observation keys the trainee reads (what is available at deployment)
-    :param privileged_keys: Keys the trainee must never read; defaults to the expert keys
-    :param expert_reads_trainee_keys: Whether the expert also reads the trainee's keys, pi_theta(a | s, b). Then
-        every policy the trainee can represent is one the expert can represent, and the expert learns on the
-        trainee's view of the world (an egocentric view, say) as well as on the privileged state: an expert on the
-        privileged keys alone learns no faster than RL on those keys, which can be far slower than RL on the
-        deployable view. ``False`` is the paper's expert pi_theta(a | s); it saves the expert a features extractor
-        for the trainee's keys where the state already holds everything they show
-    :param expert_update: ``"ppo"`` (default: the clipped surrogate, ``n_epochs`` x minibatches; the paper's
-        choice for driving) or ``"trpo"`` (the paper's choice for the gridworlds: one natural-gradient step in a KL
-        trust region of ``trust_region_kl``, with the value functions fitted by minibatches). A TRPO step always
-        has the trust region's size, so before the first reward is seen it moves the expert by that much along
-        noise at every iteration, and can make it deterministic before it has explored; PPO's step shrinks with
-        the signal
-    :param beta: Initial mixing coefficient: the probability that the expert acts at each step; or a callable
-        ``iteration -> beta`` (iteration counted from 0)
-    :param beta_decay: beta is multiplied by this after every iteration (ignored for a callable ``beta``)
-    :param train_expert: Whether to refine the expert (``False``: AIL with a frozen expert)
-    :param expert: A pretrained expert: an ``ActorCriticPolicy`` on the expert keys, or the path of a saved model
-        (A2D, or an SB3 on-policy model on a Dict space of the expert keys)
-    :param use_q: Also learn the trainee's Q(b, a) and use Q(b, a) - V(b) as the expert's advantage
-    :param imitation_buffer_size: Capacity of the imitation buffer D (FIFO of observations)
-    :param imitation_epochs: Passes over D per iteration in the projection step
-    :param imitation_batch_size: Minibatch size of the projection step
-    :param imitation_learning_rate: Learning rate of the trainee's imitation optimizer
-    :param learning_rate: Learning rate of the expert (policy and value) and of the trainee's value function
-    :param n_steps: Number of steps per environment per iteration
-    :param batch_size: Minibatch size of the expert and value updates
-    :param n_epochs: Number of epochs of the expert (PPO) and value updates
-    :param gamma: Discount factor
-    :param gae_lambda: GAE lambda; lower values reduce the bias of the asymmetric gradient (paper appendix)
+    :param n_epochs: Number of epochs of the expert's (PPO) and the value functions' updates per iteration
+    :param batch_size: Minibatch size of those updates
     :param clip_range: PPO clipping parameter (float or schedule)
-    :param normalize_advantage: Whether to normalize the advantages (before importance weighting)
-    :param relative_advantage_std_floor: Lower bound of the standard deviation used to normalize advantages, as a
-        fraction of the largest standard deviation of the returns seen in a rollout so far: once the returns are
-        nearly constant, normalizing by a tiny std blows noise up into full-size policy steps. Relative, so that
-        it means the same whatever the scale of the reward (until the first non-constant returns it is 0, and
-        advantages are normalized as PPO normalizes them)
-    :param max_importance_weight: If set, truncate the importance weights pi_theta_old / pi_beta at this value
-    :param expert_divergence_coef: Weight of the divergence F = KL(pi_theta(.|s) || pi_psi(.|b)) on the rollout in
-        the expert's loss; 0 is the paper's update. GAE advantages carry what the expert knows of the hidden state
-        (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the trainee cannot
-        represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the expert knows it
-        holds). This term keeps the expert where the trainee can follow it. It is measured in nats, and the
-        advantages are normalized, so its weight does not depend on the reward's scale
-    :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
-        or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
-        a sharp policy at the end: the stochastic trainee is what gets evaluated)
     :param vf_coef: Value function coefficient in the expert's loss
-    :param max_grad_norm: Maximum gradient norm of every update
-    :param target_kl: PPO only: stop the expert's epochs early when the approximate KL exceeds 1.5 x this
-    :param trust_region_kl: TRPO only: the KL trust region of the expert's step. With
-        ``expert_divergence_coef`` > 0 the step is also no longer than the one that maximises the objective's
-        quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust region's edge
-        would lose more divergence than it gains, and the line search could reject every shortening of it
-    :param cg_max_steps: TRPO only: conjugate gradient iterations
-    :param cg_damping: TRPO only: damping of the Fisher-vector product
-    :param line_search_shrinking_factor: TRPO only: step shrinking factor of the line search
-    :param line_search_max_iter: TRPO only: maximum number of line search steps
-    :param q_learning_rate: Learning rate of the trainee's Q function (``use_q=True``)
-    :param use_sde: Not supported; must be False
-    :param sde_sample_freq: Unused (gSDE is not supported)
-    :param stats_window_size: Window size for the rollout logging
-    :param tensorboard_log: The log location for tensorboard (if None, no logging)
-    :param policy_kwargs: Arguments of :class:`A2DPolicy`: ``expert_kwargs`` and ``trainee_kwargs`` for each
-        policy, other keys (``net_arch``, ...) shared by both
-    :param verbose: Verbosity level: 0 no output, 1 info, 2 debug
-    :param seed: Seed for the pseudo random generators
-    :param device: Device (cpu, cuda, ...) on which the code should be run
-    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    :param target_kl: Stop the expert's epochs early when the approximate KL between the expert before and after
+        the update exceeds 1.5 x this (as SB3's PPO); None: no early stop
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
-    policy: A2DPolicy
-    rollout_buffer: A2DRolloutBuffer
-    expert: ActorCriticPolicy
-    trainee: ActorCriticPolicy
+    refused_arguments: ClassVar[dict[str, str]] = {
+        **{
+            name: f"it is an argument of A2DTRPO, the TRPO expert update: use sb3_a2d.A2DTRPO(..., {name}=...)."
+            for name in _TRPO_ARGUMENTS
+        },
+        "expert_update": "A2D is the PPO expert update; for the TRPO update use sb3_a2d.A2DTRPO (without expert_update).",
+        "trust_region_kl": "the TRPO trust region is A2DTRPO(target_kl=...); A2D's target_kl is PPO's early stop.",
+    }
 
     def __init__(
         self,
@@ -173,7 +60,6 @@ class A2D(OnPolicyAlgorithm):
         trainee_keys: Sequence[str] = ("image",),
         privileged_keys: Optional[Sequence[str]] = None,
         expert_reads_trainee_keys: bool = True,
-        expert_update: str = "ppo",
         beta: Union[float, Callable[[int], float]] = 1.0,
         beta_decay: float = 0.8,
         train_expert: bool = True,
@@ -198,11 +84,6 @@ class A2D(OnPolicyAlgorithm):
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
         target_kl: Optional[float] = None,
-        trust_region_kl: float = 0.01,
-        cg_max_steps: int = 15,
-        cg_damping: float = 0.1,
-        line_search_shrinking_factor: float = 0.8,
-        line_search_max_iter: int = 10,
         q_learning_rate: float = 3e-4,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
@@ -213,434 +94,82 @@ class A2D(OnPolicyAlgorithm):
         seed: Optional[int] = None,
         device: Union[th.device, str] = "auto",
         _init_setup_model: bool = True,
-    ):
-        if use_sde:
-            raise ValueError("A2D does not support gSDE (use_sde=True): pass use_sde=False.")
+    ) -> None:
         super().__init__(
             policy,
             env,
+            expert_keys=expert_keys,
+            trainee_keys=trainee_keys,
+            privileged_keys=privileged_keys,
+            expert_reads_trainee_keys=expert_reads_trainee_keys,
+            beta=beta,
+            beta_decay=beta_decay,
+            train_expert=train_expert,
+            expert=expert,
+            use_q=use_q,
+            imitation_buffer_size=imitation_buffer_size,
+            imitation_epochs=imitation_epochs,
+            imitation_batch_size=imitation_batch_size,
+            imitation_learning_rate=imitation_learning_rate,
             learning_rate=learning_rate,
             n_steps=n_steps,
+            batch_size=batch_size,
             gamma=gamma,
             gae_lambda=gae_lambda,
-            ent_coef=ent_coef,  # type: ignore[arg-type]
+            normalize_advantage=normalize_advantage,
+            relative_advantage_std_floor=relative_advantage_std_floor,
+            max_importance_weight=max_importance_weight,
+            expert_divergence_coef=expert_divergence_coef,
+            ent_coef=ent_coef,
             vf_coef=vf_coef,
             max_grad_norm=max_grad_norm,
-            use_sde=False,
+            q_learning_rate=q_learning_rate,
+            use_sde=use_sde,
             sde_sample_freq=sde_sample_freq,
             stats_window_size=stats_window_size,
             tensorboard_log=tensorboard_log,
             policy_kwargs=policy_kwargs,
             verbose=verbose,
-            device=device,
             seed=seed,
+            device=device,
             _init_setup_model=False,
         )
-        self.expert_keys = tuple(expert_keys)
-        self.trainee_keys = tuple(trainee_keys)
-        self.privileged_keys = tuple(privileged_keys) if privileged_keys is not None else None
-        self.expert_reads_trainee_keys = expert_reads_trainee_keys
-        self.expert_update = expert_update
-        self.beta_schedule = beta if callable(beta) else None
-        self.beta = float(beta(0)) if callable(beta) else float(beta)
-        self.beta_decay = beta_decay
-        self.train_expert = train_expert
-        self.use_q = use_q
-        self.imitation_buffer_size = imitation_buffer_size
-        self.imitation_epochs = imitation_epochs
-        self.imitation_batch_size = imitation_batch_size
-        self.imitation_learning_rate = imitation_learning_rate
-        self.batch_size = batch_size
         self.n_epochs = n_epochs
         self.clip_range = clip_range
-        self.normalize_advantage = normalize_advantage
-        self.relative_advantage_std_floor = relative_advantage_std_floor
-        #: The largest standard deviation of the returns of a rollout so far (the scale of the advantage floor)
-        self.return_scale = 0.0
-        self.max_importance_weight = max_importance_weight
-        self.expert_divergence_coef = expert_divergence_coef
         self.target_kl = target_kl
-        self.trust_region_kl = trust_region_kl
-        self.cg_max_steps = cg_max_steps
-        self.cg_damping = cg_damping
-        self.line_search_shrinking_factor = line_search_shrinking_factor
-        self.line_search_max_iter = line_search_max_iter
-        self.q_learning_rate = q_learning_rate
-        self.divergence = float("nan")
-        self._n_iterations = 0
-
-        pretrained_expert = None
-        if expert is not None:
-            self._validate()  # the expert keys must exist before the expert's space can be checked
-            pretrained_expert = self._load_expert(expert)
-            self.policy_kwargs = {
-                **self.policy_kwargs,
-                "expert_class": type(pretrained_expert),
-                "expert_kwargs": _constructor_kwargs(pretrained_expert),
-            }
-        if self.env is not None:
-            self._warn_batch_size()
-
         if _init_setup_model:
             self._setup_model()
-            if pretrained_expert is not None:
-                self.expert.load_state_dict(pretrained_expert.state_dict())
-
-    # ----- set-up -----
-
-    @property
-    def expert_observation_keys(self) -> tuple[str, ...]:
-        """The keys the expert's network reads: ``expert_keys``, then, with ``expert_reads_trainee_keys``, the trainee's."""
-        keys = tuple(self.expert_keys)
-        if self.expert_reads_trainee_keys:
-            keys += tuple(key for key in self.trainee_keys if key not in keys)
-        return keys
 
     def _validate(self) -> None:
-        if not isinstance(self.observation_space, spaces.Dict):
-            raise ValueError(
-                f"A2D needs a Dict observation space with privileged and deployable keys, got {self.observation_space}. "
-                "Wrap the env so that it returns e.g. {'state': ..., 'image': ...}."
-            )
-        available = list(self.observation_space.spaces)
-        for who, keys in (("expert_keys", self.expert_keys), ("trainee_keys", self.trainee_keys)):
-            if len(keys) == 0:
-                raise ValueError(f"{who} is empty: name at least one of the observation keys {available}.")
-            missing = [key for key in keys if key not in available]
-            if missing:
-                raise ValueError(
-                    f"{who} {list(keys)} names {missing}, not in the observation space; available keys: {available}."
-                )
-        privileged = self.expert_keys if self.privileged_keys is None else self.privileged_keys
-        leaked = [key for key in self.trainee_keys if key in privileged]
-        if leaked:
-            raise ValueError(
-                f"trainee_keys {list(self.trainee_keys)} include the privileged key(s) {leaked}: the trainee must run on "
-                "deployable observations only. Remove them from trainee_keys, or, if the expert should also read "
-                "them, pass privileged_keys listing only the truly privileged keys."
-            )
-        if not isinstance(self.action_space, (spaces.Discrete, spaces.Box)):
-            raise ValueError(f"A2D supports Discrete and Box action spaces, got {self.action_space}.")
-        if self.beta_schedule is None and not 0.0 <= self.beta <= 1.0:
-            raise ValueError(f"beta must lie in [0, 1] (the probability that the expert acts), got {self.beta}.")
-        if not 0.0 <= self.beta_decay <= 1.0:
-            raise ValueError(f"beta_decay must lie in [0, 1] (1 keeps beta fixed), got {self.beta_decay}.")
-        if not self.expert_divergence_coef >= 0.0:
-            raise ValueError(
-                f"expert_divergence_coef must be >= 0 (0 is the paper's update), got {self.expert_divergence_coef}."
-            )
-        if self.expert_update not in ("ppo", "trpo"):
-            raise ValueError(f"expert_update must be 'ppo' or 'trpo', got {self.expert_update!r}.")
+        super()._validate()
         if self.batch_size < 2 and self.normalize_advantage:
             raise ValueError("batch_size must be at least 2 to normalize advantages (or pass normalize_advantage=False).")
 
-    def _warn_batch_size(self) -> None:
-        buffer_size = self.env.num_envs * self.n_steps  # type: ignore[union-attr]
-        if buffer_size % self.batch_size > 0:
-            warnings.warn(
-                f"batch_size={self.batch_size} does not divide n_steps * n_envs = {buffer_size}: every epoch ends with "
-                f"a truncated minibatch of {buffer_size % self.batch_size} samples. Pick a batch_size that is a "
-                f"factor of n_steps * n_envs (n_steps={self.n_steps}, n_envs={self.env.num_envs})."  # type: ignore[union-attr]
-            )
-
     def _setup_model(self) -> None:
-        # A saved model stores its tuples as lists
-        self.expert_keys, self.trainee_keys = tuple(self.expert_keys), tuple(self.trainee_keys)
-        if self.privileged_keys is not None:
-            self.privileged_keys = tuple(self.privileged_keys)
-        self._validate()
-        self._setup_lr_schedule()
-        self.set_random_seed(self.seed)
-        assert isinstance(self.observation_space, spaces.Dict)
-
-        self.policy = self.policy_class(  # type: ignore[assignment]
-            self.observation_space,
-            self.action_space,
-            self.lr_schedule,
-            expert_keys=self.expert_observation_keys,
-            trainee_keys=self.trainee_keys,
-            use_q=self.use_q,
-            **self.policy_kwargs,
-        )
-        self.policy = self.policy.to(self.device)
-        self.expert = self.policy.expert
-        self.trainee = self.policy.trainee
-
-        # Only the keys that some network reads are stored
-        self._used_keys = tuple(dict.fromkeys(self.expert_observation_keys + self.trainee_keys))
-        stored_space = sub_space(self.observation_space, self._used_keys)
-        self.rollout_buffer = A2DRolloutBuffer(
-            self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
-        )
-        self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
-        # The projection step has its own optimizer: it moves only the parameters of the trainee's actor
-        self.imitation_optimizer = self.trainee.optimizer_class(
-            actor_parameters(self.trainee), lr=self.imitation_learning_rate, **self.trainee.optimizer_kwargs
-        )
-        if self.use_q:
-            assert self.policy.trainee_q is not None
-            self.q_optimizer = th.optim.Adam(self.policy.trainee_q.parameters(), lr=self.q_learning_rate)
+        super()._setup_model()
         self.clip_range = FloatSchedule(self.clip_range)
-        self.ent_coef_schedule = _as_schedule(self.ent_coef, "ent_coef")
-        # Per-iteration loss records, so that each step can also be called on its own
-        self._trainee_value_losses: list[float] = []
-        self._q_losses: list[float] = []
-
-    def _current_ent_coef(self) -> float:
-        return self.ent_coef_schedule(self._current_progress_remaining)
-
-    def _load_expert(self, expert: Union[str, ActorCriticPolicy]) -> ActorCriticPolicy:
-        """Resolve the ``expert`` argument to a policy whose observation space is the expert keys' sub-Dict."""
-        if isinstance(expert, str):
-            data, params, _ = load_from_zip_file(expert, device=self.device)
-            if data is None or "policy_class" not in data:
-                raise ValueError(f"{expert!r} is not a saved SB3 model (no policy_class in its data).")
-            if issubclass(data["policy_class"], A2DPolicy):
-                expert = A2D.load(expert, device=self.device).expert
-            elif issubclass(data["policy_class"], ActorCriticPolicy):
-                policy = data["policy_class"](
-                    data["observation_space"], data["action_space"], lambda _: 0.0, **data.get("policy_kwargs", {})
-                )
-                policy.load_state_dict(params["policy"])
-                expert = policy
-            else:
-                raise ValueError(f"The model in {expert!r} has a {data['policy_class']}, not an ActorCriticPolicy.")
-        if not isinstance(expert, ActorCriticPolicy):
-            raise ValueError(f"expert must be an ActorCriticPolicy or the path of a saved model, got {type(expert)}.")
-        if self.expert_reads_trainee_keys and expert.observation_space == sub_space(
-            self.observation_space, self.expert_keys  # type: ignore[arg-type]
-        ):
-            # An expert trained on the privileged keys alone (e.g. RL in the MDP) reads only those
-            self.expert_reads_trainee_keys = False
-        expected = sub_space(self.observation_space, self.expert_observation_keys)  # type: ignore[arg-type]
-        if expert.observation_space != expected:
-            raise ValueError(
-                f"The expert's observation space {expert.observation_space} does not match the space of the keys the "
-                f"expert reads, {expected}. Pass an expert trained on exactly the keys {list(self.expert_keys)} or "
-                f"{list(self.expert_observation_keys)} (e.g. the expert of another A2D model), or set expert_keys to "
-                "the keys it was trained on."
-            )
-        if expert.action_space != self.action_space:
-            raise ValueError(f"The expert's action space {expert.action_space} differs from the env's {self.action_space}.")
-        return copy.deepcopy(expert).to(self.device)
-
-    # ----- step 1: gather under the mixture -----
-
-    def collect_rollouts(
-        self, env: VecEnv, callback: BaseCallback, rollout_buffer: RolloutBuffer, n_rollout_steps: int
-    ) -> bool:
-        """SB3's name for the first step of A2D: see :meth:`gather_under_mixture`."""
-        assert isinstance(rollout_buffer, A2DRolloutBuffer)
-        return self.gather_under_mixture(env, callback, rollout_buffer, n_rollout_steps)
-
-    def gather_under_mixture(
-        self, env: VecEnv, callback: BaseCallback, rollout_buffer: A2DRolloutBuffer, n_rollout_steps: int
-    ) -> bool:
-        """Step 1 (Algorithm 1, lines 7-10): roll out pi_beta, run GAE on V_beta, and append the observations to D.
-
-        Per env and per step the expert acts with probability beta, the trainee otherwise; both policies' log
-        probabilities and values are stored. Timeouts bootstrap with V_beta of the terminal observation.
-
-        :return: False if a callback stopped the rollout
-        """
-        assert self._last_obs is not None, "No previous observation was provided"
-        self.policy.set_training_mode(False)
-        rollout_buffer.reset()
-        callback.on_rollout_start()
-
-        for _ in range(n_rollout_steps):
-            with th.no_grad():
-                # Keys that no network reads (e.g. an unused image) are not converted
-                obs_tensor = obs_as_tensor({key: self._last_obs[key] for key in self._used_keys}, self.device)  # type: ignore[index]
-                actions, step = self._act_under_mixture(obs_tensor)
-            actions = actions.cpu().numpy()
-            clipped_actions = actions
-            if isinstance(self.action_space, spaces.Box):
-                clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
-
-            new_obs, rewards, dones, infos = env.step(clipped_actions)
-            self.num_timesteps += env.num_envs
-
-            callback.update_locals(locals())
-            if not callback.on_step():
-                return False
-            self._update_info_buffer(infos, dones)
-
-            for idx, done in enumerate(dones):
-                if (
-                    done
-                    and infos[idx].get("terminal_observation") is not None
-                    and infos[idx].get("TimeLimit.truncated", False)
-                ):
-                    terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
-                    with th.no_grad():
-                        rewards[idx] += self.gamma * self._mixture_value(terminal_obs)[0].item()
-
-            rollout_buffer.add(
-                self._last_obs,  # type: ignore[arg-type]
-                actions,
-                rewards,
-                self._last_episode_starts,  # type: ignore[arg-type]
-                step["mixture_value"],
-                step["mixture_log_prob"],
-                expert_log_prob=step["expert_log_prob"],
-                trainee_log_prob=step["trainee_log_prob"],
-                expert_value=step["expert_value"],
-                trainee_value=step["trainee_value"],
-            )
-            self._last_obs = new_obs  # type: ignore[assignment]
-            self._last_episode_starts = dones
-
-        with th.no_grad():
-            last_obs = {key: new_obs[key] for key in self._used_keys}  # type: ignore[index]
-            last_values = self._mixture_value(obs_as_tensor(last_obs, self.device))
-        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
-        # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used
-        self.imitation_buffer.add({key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()})
-
-        callback.update_locals(locals())
-        callback.on_rollout_end()
-        return True
-
-    def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, th.Tensor]]:
-        """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
-        expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
-        trainee_latent, trainee_value = latent_and_value(self.trainee, self.policy.trainee_observation(obs))
-        if isinstance(self.action_space, spaces.Discrete):
-            # Straight from the logits: building torch Categoricals costs more than both networks on this path
-            expert_log_probs = th.log_softmax(self.expert.action_net(expert_latent), dim=-1)
-            trainee_log_probs = th.log_softmax(self.trainee.action_net(trainee_latent), dim=-1)
-            mixture_log_probs = mixture_log_prob(expert_log_probs, trainee_log_probs, self.beta)
-            # Sampling pi_beta is the same as letting the expert act with probability beta, the trainee otherwise
-            actions = th.multinomial(th.exp(mixture_log_probs), 1)
-            expert_log_prob = expert_log_probs.gather(1, actions).flatten()
-            trainee_log_prob = trainee_log_probs.gather(1, actions).flatten()
-            actions = actions.flatten()
-        else:
-            expert_dist = self.expert._get_action_dist_from_latent(expert_latent)
-            trainee_dist = self.trainee._get_action_dist_from_latent(trainee_latent)
-            if self.beta >= 1.0:
-                actions = expert_dist.get_actions()
-            elif self.beta <= 0.0:
-                actions = trainee_dist.get_actions()
-            else:
-                expert_acts = th.rand(len(expert_value), device=self.device) < self.beta
-                actions = th.where(expert_acts[:, None], expert_dist.get_actions(), trainee_dist.get_actions())
-            expert_log_prob = expert_dist.log_prob(actions)
-            trainee_log_prob = trainee_dist.log_prob(actions)
-        return actions, {
-            "expert_log_prob": expert_log_prob,
-            "trainee_log_prob": trainee_log_prob,
-            "mixture_log_prob": mixture_log_prob(expert_log_prob, trainee_log_prob, self.beta),
-            "expert_value": expert_value,
-            "trainee_value": trainee_value,
-            "mixture_value": self.beta * expert_value + (1.0 - self.beta) * trainee_value,
-        }
-
-    def _mixture_value(self, obs: PyTorchObs) -> th.Tensor:
-        """V_beta = beta V_theta(s) + (1 - beta) V_psi(b) (Algorithm 1, line 10)."""
-        expert_value = self.expert.predict_values(self.policy.expert_observation(obs)).flatten()
-        trainee_value = self.trainee.predict_values(self.policy.trainee_observation(obs)).flatten()
-        return self.beta * expert_value + (1.0 - self.beta) * trainee_value
-
-    # ----- step 2: refine the expert -----
-
-    def refine_expert(self) -> None:
-        """Step 2 (Algorithm 1, line 11): the importance-weighted policy gradient of eq. ``a2d_update``.
-
-        With ``use_q``, the advantage is Q(b, a) - V(b) of the trainee instead of GAE on V_beta. With
-        ``expert_divergence_coef`` > 0, the divergence F on the rollout joins the expert's loss. Both value
-        functions (and Q) regress on the same GAE returns, each on its own keys.
-        """
-        self.update_return_scale()
-        if self.use_q:
-            self._replace_advantages_with_trainee_q()
-        if self.expert_update == "ppo":
-            self._refine_expert_ppo()
-        else:
-            self._refine_expert_trpo()
-
-    def importance_weights(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
-        """w = pi_theta_old(a | s) / pi_beta(a | s, b), detached, optionally truncated at ``max_importance_weight``."""
-        weights = th.exp(batch.expert_log_prob - batch.old_log_prob)
-        if self.max_importance_weight is not None:
-            weights = th.clamp(weights, max=self.max_importance_weight)
-        return weights
-
-    def update_return_scale(self) -> None:
-        """Take the std of the rollout's returns into ``return_scale``, the largest so far."""
-        self.return_scale = max(self.return_scale, float(np.std(self.rollout_buffer.returns)))
-
-    def advantage_std_floor(self) -> float:
-        """The lower bound of the advantages' normalizing std now: ``relative_advantage_std_floor`` x the largest std
-        of a rollout's returns so far."""
-        return self.relative_advantage_std_floor * self.return_scale
-
-    def _normalized_advantages(self, advantages: th.Tensor) -> th.Tensor:
-        if not self.normalize_advantage or len(advantages) < 2:
-            return advantages
-        if self.return_scale == 0.0:
-            # Every return so far was the same (no reward seen yet, say): the advantages are the value functions'
-            # noise, and normalized they would be full-size steps along it
-            return th.zeros_like(advantages)
-        std = th.clamp(advantages.std(), min=self.advantage_std_floor()) + 1e-8
-        return (advantages - advantages.mean()) / std
-
-    def expert_divergence(
-        self, batch: A2DRolloutBufferSamples, distribution: Distribution, trainee_distribution: Optional[Distribution] = None
-    ) -> th.Tensor:
-        """F on a rollout batch: the mean KL(pi_theta(.|s) || pi_psi(.|b)), differentiable in theta only.
-
-        :param batch: Rollout samples
-        :param distribution: The expert's action distribution on the batch, under the current parameters
-        :param trainee_distribution: The trainee's on the same batch, if already computed (it is held fixed)
-        :return: the mean divergence
-        """
-        if trainee_distribution is None:
-            with th.no_grad():
-                trainee_obs = self.policy.trainee_observation(batch.observations)
-                trainee_distribution = copy.copy(self.trainee.get_distribution(trainee_obs))
-        return kl_divergence(distribution, trainee_distribution).mean()
 
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """The expert's surrogate loss on a minibatch, given log pi_theta(a | s) under the current parameters.
+        """PPO's clipped surrogate of the A2D gradient on a minibatch: -min(w A r, w A clip(r, 1 - eps, 1 + eps)), with
+        r = pi_theta / pi_theta_old. At beta = 1, w = 1 and this is exactly PPO's loss.
 
-        PPO: -min(w A r, w A clip(r, 1 - eps, 1 + eps)) with r = pi_theta / pi_theta_old; TRPO: -w A r. At
-        theta = theta_old the gradient of either is -E[w A grad log pi_theta], the A2D estimator; at beta = 1, w = 1
-        and this is exactly PPO's (TRPO's) loss.
-
+        :param batch: Rollout samples
+        :param log_prob: log pi_theta(a | s) under the current parameters
         :return: the loss and the ratio r
         """
-        weighted_advantages = self.importance_weights(batch) * self._normalized_advantages(batch.advantages)
+        weighted_advantages = self.weighted_advantages(batch)
         ratio = th.exp(log_prob - batch.expert_log_prob)
-        if self.expert_update == "trpo":
-            return -(weighted_advantages * ratio).mean(), ratio
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         surrogate = th.min(weighted_advantages * ratio, weighted_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
         return -surrogate.mean(), ratio
 
-    def _actions(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
-        if isinstance(self.action_space, spaces.Discrete):
-            return batch.actions.long().flatten()
-        return batch.actions
-
-    def _trainee_latents_on_rollout(self, chunk_size: int = 1024) -> th.Tensor:
-        """The trainee's actor latent on every rollout sample (by ``indices``), held fixed through the expert update."""
-        observations = self.rollout_buffer.flat_observations(self.trainee_keys)
-        n_samples = len(next(iter(observations.values())))
-        with th.no_grad():
-            chunks = [
-                actor_latent(self.trainee, {key: value[start : start + chunk_size] for key, value in observations.items()})
-                for start in range(0, n_samples, chunk_size)
-            ]
-        return th.cat(chunks)
-
-    def _refine_expert_ppo(self) -> None:
+    def update_expert(self) -> None:
+        """``n_epochs`` passes of PPO minibatch steps on the expert (surrogate, value loss, entropy bonus and, with
+        ``expert_divergence_coef`` > 0, the divergence F), each followed by a step of the trainee's critics; stops
+        early on ``target_kl``."""
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         ent_coef = self._current_ent_coef()
         policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls, divergences = [], [], [], [], [], []
-        # One trainee pass per iteration instead of one per minibatch and epoch
-        trainee_latents = self._trainee_latents_on_rollout() if self.expert_divergence_coef > 0 else None
         for epoch in range(self.n_epochs):
             stop = False
             for batch in self.rollout_buffer.get(self.batch_size):
@@ -651,12 +180,8 @@ class A2D(OnPolicyAlgorithm):
                 policy_loss, ratio = self.expert_policy_loss(batch, log_prob)
                 value_loss = F.mse_loss(batch.returns, values.flatten())
                 entropy_loss = -th.mean(entropy) if entropy is not None else th.mean(log_prob)
-                if trainee_latents is not None:
-                    with th.no_grad():
-                        trainee_distribution = copy.copy(
-                            self.trainee._get_action_dist_from_latent(trainee_latents[batch.indices])
-                        )
-                    divergence = self.expert_divergence(batch, distribution, trainee_distribution)
+                if self.expert_divergence_coef > 0:
+                    divergence = self.divergence_on_rollout(batch, distribution)
                     policy_loss = policy_loss + self.expert_divergence_coef * divergence
                     divergences.append(divergence.item())
                 with th.no_grad():
@@ -689,210 +214,8 @@ class A2D(OnPolicyAlgorithm):
         self.logger.record("train/approx_kl", np.mean(approx_kls) if approx_kls else np.nan)
         self.logger.record("train/clip_range", clip_range)
         if divergences:
-            self.logger.record("train/expert_divergence", np.mean(divergences))
+            self.logger.record("train/divergence", np.mean(divergences))
         self.logger.record("train/ent_coef", ent_coef)
-
-    def _refine_expert_trpo(self) -> None:
-        # The natural-gradient step follows sb3-contrib's TRPO (MIT), reusing its solver and flat_grad
-        batch = next(self.rollout_buffer.get(batch_size=None))
-        expert_obs = self.policy.expert_observation(batch.observations)
-        actions = self._actions(batch)
-        params = actor_parameters(self.expert)
-        with th.no_grad():
-            old_distribution = copy.copy(self.expert.get_distribution(expert_obs))
-        distribution = self.expert.get_distribution(expert_obs)
-        policy_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
-        entropy = distribution.entropy().mean()
-        ent_coef = self._current_ent_coef()
-        objective = -policy_loss + ent_coef * entropy
-        trainee_distribution, accepted_divergence = None, np.nan
-        if self.expert_divergence_coef > 0:
-            with th.no_grad():
-                trainee_obs = self.policy.trainee_observation(batch.observations)
-                trainee_distribution = copy.copy(self.trainee.get_distribution(trainee_obs))
-            divergence = self.expert_divergence(batch, distribution, trainee_distribution)
-            objective = objective - self.expert_divergence_coef * divergence
-            accepted_divergence = divergence.item()
-        kl_div = kl_divergence(distribution, old_distribution).mean()
-
-        objective_grad = flat_grad(objective, params, retain_graph=True)
-        kl_grad = flat_grad(kl_div, params, create_graph=True, retain_graph=True)
-
-        def fisher_vector_product(vector: th.Tensor, retain_graph: bool = True) -> th.Tensor:
-            return flat_grad((kl_grad * vector).sum(), params, retain_graph=retain_graph) + self.cg_damping * vector
-
-        direction = conjugate_gradient_solver(fisher_vector_product, objective_grad, max_iter=self.cg_max_steps)
-        curvature = max(float(th.dot(direction, fisher_vector_product(direction, retain_graph=False))), 1e-12)
-        max_step = np.sqrt(2 * self.trust_region_kl / curvature)
-        if self.expert_divergence_coef > 0:
-            # The divergence's curvature along the direction is about coef x the Fisher's (the trainee imitates the
-            # old expert): the quadratic model's maximum along it lies at gain / (coef x curvature)
-            gain = float(th.dot(objective_grad, direction))
-            max_step = min(max_step, max(gain, 0.0) / (self.expert_divergence_coef * curvature))
-        originals = [param.detach().clone() for param in params]
-        success, step_kl, new_objective = False, 0.0, objective.item()
-        with th.no_grad():
-            coefficient = 1.0
-            for _ in range(self.line_search_max_iter):
-                self._set_flat(params, originals, coefficient * max_step * direction)
-                distribution = self.expert.get_distribution(expert_obs)
-                candidate_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
-                candidate = -candidate_loss + ent_coef * distribution.entropy().mean()
-                if self.expert_divergence_coef > 0:
-                    divergence = self.expert_divergence(batch, distribution, trainee_distribution)
-                    candidate = candidate - self.expert_divergence_coef * divergence
-                step_kl = kl_divergence(distribution, old_distribution).mean().item()
-                if step_kl < self.trust_region_kl and candidate.item() > objective.item():
-                    success, new_objective = True, candidate.item()
-                    if self.expert_divergence_coef > 0:
-                        accepted_divergence = divergence.item()
-                    break
-                coefficient *= self.line_search_shrinking_factor
-            if not success:
-                self._set_flat(params, originals, th.zeros_like(direction))
-                step_kl = 0.0
-
-        value_losses = []
-        for _ in range(self.n_epochs):
-            for minibatch in self.rollout_buffer.get(self.batch_size):
-                values = self.expert.predict_values(self.policy.expert_observation(minibatch.observations)).flatten()
-                value_loss = F.mse_loss(minibatch.returns, values)
-                self.expert.optimizer.zero_grad()
-                value_loss.backward()
-                # The actor moved in its trust region already: keep value gradients off shared parameters
-                for param in params:
-                    param.grad = None
-                th.nn.utils.clip_grad_norm_(self.expert.parameters(), self.max_grad_norm)
-                self.expert.optimizer.step()
-                self._fit_trainee_critics(minibatch)
-                value_losses.append(value_loss.item())
-        self._n_updates += 1
-        self.logger.record("train/policy_objective", new_objective)
-        self.logger.record("train/kl_divergence_loss", step_kl)
-        self.logger.record("train/is_line_search_success", float(success))
-        if self.expert_divergence_coef > 0:
-            self.logger.record("train/expert_divergence", accepted_divergence)
-        self.logger.record("train/entropy_loss", -entropy.item())
-        self.logger.record("train/expert_value_loss", np.mean(value_losses))
-
-    @staticmethod
-    def _set_flat(params: list[th.nn.Parameter], originals: list[th.Tensor], step: th.Tensor) -> None:
-        start = 0
-        for param, original in zip(params, originals):
-            n_params = param.numel()
-            param.data = original + step[start : start + n_params].view(param.shape)
-            start += n_params
-
-    def _fit_trainee_critics(self, batch: A2DRolloutBufferSamples) -> None:
-        """One minibatch step of V_psi(b) (and Q(b, a)) on the returns; they read only the trainee's keys."""
-        trainee_obs = self.policy.trainee_observation(batch.observations)
-        value_loss = F.mse_loss(batch.returns, self.trainee.predict_values(trainee_obs).flatten())
-        self.trainee.optimizer.zero_grad()
-        value_loss.backward()
-        th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
-        self.trainee.optimizer.step()
-        self._trainee_value_losses.append(value_loss.item())
-        if self.use_q:
-            assert self.policy.trainee_q is not None
-            q_loss = F.mse_loss(batch.returns, self.policy.trainee_q(trainee_obs, batch.actions))
-            self.q_optimizer.zero_grad()
-            q_loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.trainee_q.parameters(), self.max_grad_norm)
-            self.q_optimizer.step()
-            self._q_losses.append(q_loss.item())
-
-    def _replace_advantages_with_trainee_q(self) -> None:
-        """Advantages Q(b, a) - V_psi(b) (appendix "Estimating the Q Function"); the returns stay GAE's."""
-        assert self.policy.trainee_q is not None
-        buffer = self.rollout_buffer
-        n_samples = buffer.buffer_size * buffer.n_envs
-        with th.no_grad():
-            obs = {
-                key: th.as_tensor(buffer.observations[key].reshape(n_samples, *buffer.obs_shape[key]), device=self.device)
-                for key in self.trainee_keys
-            }
-            actions = th.as_tensor(buffer.actions.reshape(n_samples, -1), device=self.device).float()
-            q_values = self.policy.trainee_q(obs, actions if isinstance(self.action_space, spaces.Box) else actions.flatten())
-            values = self.trainee.predict_values(obs).flatten()
-        buffer.advantages = (q_values - values).cpu().numpy().reshape(buffer.buffer_size, buffer.n_envs)
-
-    # ----- step 3: project the trainee -----
-
-    def project_trainee(self) -> None:
-        """Step 3 (Algorithm 1, line 12): the AIL step, eq. ``variational:gradient``.
-
-        Minimise F(psi) = E_D[KL(pi_theta(.|s) || pi_psi(.|b))] over the imitation buffer for ``imitation_epochs``
-        passes, the expert's labels recomputed now and detached; then measure F(psi) over D.
-        """
-        self.policy.set_training_mode(True)
-        losses = []
-        params = actor_parameters(self.trainee)
-        for _ in range(self.imitation_epochs):
-            for obs in self.imitation_buffer.get(self.imitation_batch_size):
-                with th.no_grad():
-                    expert_distribution = self.policy.expert_distribution(obs)
-                loss = kl_divergence(expert_distribution, self.policy.trainee_distribution(obs)).mean()
-                self.imitation_optimizer.zero_grad()
-                loss.backward()
-                th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-                self.imitation_optimizer.step()
-                losses.append(loss.item())
-        self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)
-        self.divergence = self.policy_divergence()
-
-    def policy_divergence(self, batch_size: int = 1024) -> float:
-        """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) over the imitation buffer D, under the current policies."""
-        self.policy.set_training_mode(False)
-        total, count = 0.0, 0
-        with th.no_grad():
-            for obs in self.imitation_buffer.get(batch_size, shuffle=False):
-                kl = kl_divergence(self.policy.expert_distribution(obs), self.policy.trainee_distribution(obs))
-                total += kl.sum().item()
-                count += len(kl)
-        return total / count if count > 0 else float("nan")
-
-    # ----- the loop -----
-
-    def train(self) -> None:
-        """One A2D update after :meth:`gather_under_mixture`: refine the expert, project the trainee, anneal beta."""
-        self.policy.set_training_mode(True)
-        self._update_learning_rate([self.expert.optimizer, self.trainee.optimizer])
-        self._trainee_value_losses, self._q_losses = [], []
-        if self.train_expert:
-            self.refine_expert()
-        self.project_trainee()
-        self._log_iteration()
-        self._n_iterations += 1
-        self.beta = self._next_beta()
-
-    def _next_beta(self) -> float:
-        if self.beta_schedule is not None:
-            beta = float(self.beta_schedule(self._n_iterations))
-            if not 0.0 <= beta <= 1.0:
-                raise ValueError(
-                    f"The beta schedule returned {beta} at iteration {self._n_iterations}; it must lie in [0, 1]."
-                )
-        elif not self.train_expert:
-            beta = 0.0  # AIL: the expert acts in the first iteration only
-        else:
-            beta = self.beta * self.beta_decay
-        return 0.0 if beta < BETA_EPSILON else beta
-
-    def _log_iteration(self) -> None:
-        weights = np.exp(self.rollout_buffer.expert_log_probs - self.rollout_buffer.log_probs)
-        self.logger.record("a2d/beta", self.beta)
-        self.logger.record("a2d/divergence", self.divergence)
-        self.logger.record("a2d/importance_weight_mean", float(np.mean(weights)))
-        self.logger.record("a2d/importance_weight_max", float(np.max(weights)))
-        if self._trainee_value_losses:
-            self.logger.record("train/trainee_value_loss", np.mean(self._trainee_value_losses))
-        if self._q_losses:
-            self.logger.record("train/q_loss", np.mean(self._q_losses))
-        self.logger.record(
-            "train/explained_variance",
-            explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()),
-        )
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
 
     def learn(
         self: SelfA2D,
@@ -911,43 +234,3 @@ class A2D(OnPolicyAlgorithm):
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
-
-    # ----- deployment and saving -----
-
-    def predict_expert(self, observation, state=None, episode_start=None, deterministic: bool = False):
-        """Act with the expert (needs the expert's keys); ``predict`` acts with the trainee."""
-        return self.policy.predict_expert(observation, state, episode_start, deterministic)
-
-    def save_trainee(self, path: str) -> None:
-        """Write the trainee as a plain SB3 policy file, to deploy on the trainee's keys alone.
-
-        ``type(model.trainee).load(path)`` returns an ``ActorCriticPolicy`` whose observation space holds only the
-        trainee keys; its ``predict({"image": ...})`` equals ``model.predict(full_observation)``.
-        """
-        self.trainee.save(path)
-
-    def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "imitation_buffer", "_trainee_value_losses", "_q_losses"]
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        state_dicts = ["policy", "expert.optimizer", "trainee.optimizer", "imitation_optimizer"]
-        if self.use_q:
-            state_dicts.append("q_optimizer")
-        return state_dicts, []
-
-
-def _as_schedule(value: Union[float, str, Schedule], name: str) -> FloatSchedule:
-    """A float, a schedule, or ``"lin_<start>"`` (linear from ``start`` to 0, as rl-zoo writes it) as a schedule."""
-    if isinstance(value, str):
-        if not value.startswith("lin_"):
-            raise ValueError(f"{name}={value!r}: a string must be 'lin_<value>' (linear decay to 0), e.g. 'lin_0.01'.")
-        return FloatSchedule(LinearSchedule(float(value[4:]), 0.0, 1.0))
-    return FloatSchedule(value)
-
-
-def _constructor_kwargs(policy: ActorCriticPolicy) -> dict[str, Any]:
-    """Keyword arguments that rebuild ``policy`` on its spaces (so a saved A2D model can rebuild its expert)."""
-    kwargs = policy._get_constructor_parameters()
-    for name in ("observation_space", "action_space", "lr_schedule", "use_sde"):
-        kwargs.pop(name, None)
-    return kwargs

@@ -17,7 +17,8 @@ class AsymmetricPPO(PPO):
     The actor sees only ``actor_keys`` (e.g. the image, what is deployed); the value function, used only during
     training, sees ``critic_keys`` (e.g. the simulator's state), which lowers the variance of the advantages. It
     is SB3's PPO in every other respect (same arguments, logger, callbacks, save/load); ``model.predict`` needs
-    only the actor's keys. SB3 declined this in its core (SB3 issues #1182, #1514).
+    only the actor's keys. The keys are the policy's (``policy.keys``, an
+    :class:`~sb3_a2d.common.asymmetric.keys.AsymmetricKeys`): the arguments here are handed to it.
 
     :param policy: ``"MultiInputPolicy"`` (``AsymmetricActorCriticPolicy``) or a subclass of it
     :param env: A Dict-observation environment holding both key sets
@@ -48,10 +49,14 @@ class AsymmetricPPO(PPO):
             policy_kwargs[name] = tuple(keys if keys is not None else policy_kwargs.get(name, default))
         super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
 
+    policy: AsymmetricActorCriticPolicy
+
     @property
     def actor_keys(self) -> tuple[str, ...]:
-        return self.policy.actor_keys  # type: ignore[return-value]
+        """The keys the actor reads."""
+        return self.policy.keys["actor"]
 
     @property
     def critic_keys(self) -> tuple[str, ...]:
-        return self.policy.critic_keys  # type: ignore[return-value]
+        """The keys the value function reads."""
+        return self.policy.keys["critic"]

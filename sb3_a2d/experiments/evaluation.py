@@ -97,7 +97,7 @@ def evaluate_model(
     :return: ``trainee_return`` (stochastic), ``trainee_return_se``, ``trainee_episodes``,
         ``deterministic_return``, ``expert_return``, ``divergence``, ``beta`` (NaN where they do not apply)
     """
-    from sb3_a2d import A2D
+    from sb3_a2d import A2DAlgorithm
 
     if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
         sync_envs_normalization(model.get_env(), eval_env)
@@ -116,7 +116,7 @@ def evaluate_model(
         "divergence": float("nan"),
         "beta": float("nan"),
     }
-    if isinstance(model, A2D):
+    if isinstance(model, A2DAlgorithm):
 
         def expert(observation: dict, deterministic: bool) -> np.ndarray:
             return model.predict_expert(observation, deterministic=deterministic)[0]

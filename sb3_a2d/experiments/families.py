@@ -139,13 +139,19 @@ _GRIDWORLD_METHODS: dict[str, Method] = {
     "rl_image": Method("RL (Image)", "ppo", ("image",)),
     "rl_compact": Method("RL (Compact)", "ppo", ("compact",)),
     "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "image"), {"actor_keys": ["image"], "critic_keys": ["state"]}),
-    "ail": Method("AIL", "a2d", ("state", "image"), {"trainee_keys": ["image"], "train_expert": False}, expert="rl_mdp"),
+    # The gridworlds' A2D entries are A2DTRPO's (the paper's update there); AIL's expert is frozen, so its update
+    # is never run and it takes the same entry
+    "ail": Method(
+        "AIL", "a2d_trpo", ("state", "image"), {"trainee_keys": ["image"], "train_expert": False}, expert="rl_mdp"
+    ),
     "pre_enc": Method(
         "Pre-Enc", "asym_ppo", ("state", "image"), {"actor_keys": ["image"], "critic_keys": ["state"]}, expert="rl_mdp"
     ),
-    "a2d_image": Method("A2D (Image)", "a2d", ("state", "image"), {"trainee_keys": ["image"]}),
-    "a2d_compact": Method("A2D (Compact)", "a2d", ("state", "compact"), {"trainee_keys": ["compact"]}),
-    "a2d_compact_q": Method("A2D (Compact, Q)", "a2d", ("state", "compact"), {"trainee_keys": ["compact"], "use_q": True}),
+    "a2d_image": Method("A2D (Image)", "a2d_trpo", ("state", "image"), {"trainee_keys": ["image"]}),
+    "a2d_compact": Method("A2D (Compact)", "a2d_trpo", ("state", "compact"), {"trainee_keys": ["compact"]}),
+    "a2d_compact_q": Method(
+        "A2D (Compact, Q)", "a2d_trpo", ("state", "compact"), {"trainee_keys": ["compact"], "use_q": True}
+    ),
 }
 
 GRIDWORLD = Family(

@@ -254,11 +254,37 @@ def resolve(suite: str, env: str, method: str, overrides: Sequence[tuple[str, An
     return Resolved(spec.algo, config, kwargs)
 
 
+#: Arguments of ``A2D(expert_update="trpo")`` that the TRPO step did not read (PPO's early stop, clip range and
+#: value coefficient), and the renamed ones of that step, as ``A2DTRPO`` names them
+_UNREAD_BY_TRPO = ("target_kl", "clip_range", "vf_coef")
+_RENAMED_FOR_TRPO = {"trust_region_kl": "target_kl", "n_epochs": "n_critic_updates"}
+
+
+def current_names(algo: Optional[str], hyperparams: dict[str, Any]) -> tuple[Optional[str], dict[str, Any]]:
+    """A recorded algorithm and its hyperparameters under today's names: ``a2d`` with ``expert_update: trpo``, as
+    results recorded the TRPO expert update before it was its own class, is ``a2d_trpo`` with A2DTRPO's
+    arguments; ``expert_update: ppo`` is plain ``a2d``.
+
+    :param algo: The recorded rl-zoo algorithm name
+    :param hyperparams: Its recorded hyperparameters
+    :return: the algorithm and the hyperparameters, as today's entries would record them
+    """
+    if algo != "a2d" or "expert_update" not in hyperparams:
+        return algo, hyperparams
+    hyperparams = dict(hyperparams)
+    if hyperparams.pop("expert_update") != "trpo":
+        return algo, hyperparams
+    hyperparams = {key: value for key, value in hyperparams.items() if key not in _UNREAD_BY_TRPO}
+    return "a2d_trpo", {_RENAMED_FOR_TRPO.get(key, key): value for key, value in hyperparams.items()}
+
+
 def comparable(record: dict[str, Any]) -> dict[str, Any]:
-    """A result's recorded hyperparameters as one flat dict (env settings as ``env.<key>``), for comparisons."""
+    """A result's recorded hyperparameters as one flat dict (env settings as ``env.<key>``), for comparisons;
+    names that have changed since it was recorded are today's (:func:`current_names`)."""
+    algo, hyperparams = current_names(record.get("algo"), record.get("hyperparams", {}))
     return {
-        "algo": record.get("algo"),
-        **record.get("hyperparams", {}),
+        "algo": algo,
+        **hyperparams,
         **{f"env.{key}": value for key, value in record.get("env_settings", {}).items()},
     }
 
@@ -415,6 +441,7 @@ def build_model(spec: RunSpec, resolved: Resolved, partial: Path) -> tuple[Any, 
     """
     import rl_zoo3
 
+    from sb3_a2d import A2DAlgorithm
     from sb3_a2d.zoo import register_zoo_algorithms
 
     register_zoo_algorithms()
@@ -428,7 +455,7 @@ def build_model(spec: RunSpec, resolved: Resolved, partial: Path) -> tuple[Any, 
         if record is None:
             raise RuntimeError(f"{spec.folder}: no RL (MDP) expert at {spec.expert_folder}")
         offset = record["interactions"]
-        if method.algo == "a2d":
+        if issubclass(rl_zoo3.ALGOS[method.algo], A2DAlgorithm):
             run_arguments["expert"] = str(spec.expert_folder / "expert.zip")
     env = config.make_vec_env(seed=spec.seed)
     eval_env = config.make_vec_env(n_envs=EVAL_N_ENVS, seed=10_000 + spec.seed, eval_env=True)
@@ -506,7 +533,7 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
 
     :return: the final row (as :func:`sb3_a2d.experiments.evaluation.evaluate_model` gives it) and extra entries
     """
-    from sb3_a2d import A2D
+    from sb3_a2d import A2DAlgorithm
 
     family = spec.family
     if family.final_evaluation != "driving":
@@ -532,7 +559,7 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
         "divergence": float("nan"),
         "beta": float("nan"),
     }
-    if isinstance(model, A2D):
+    if isinstance(model, A2DAlgorithm):
         scores["expert"] = evaluate_driving(
             lambda obs, det: model.predict_expert(obs, deterministic=det)[0], env_id, keys, spec.final_eval_episodes, True
         )

@@ -5,8 +5,7 @@ package's algorithms and envs registered, and a few defaults changed (every rl-z
 
 - ``-conf`` defaults to this package's ``zoo_configs/<algo>.yml`` (see :func:`sb3_a2d.zoo.default_config_file`);
 - PyTorch runs on one thread (``--num-threads 1``): for these small networks more threads cost more than they
-  give, and much more on a shared CPU (measured on 2 busy cores: 207 env-steps/s with one thread, 36 with torch's
-  default); ``--num-threads N`` overrides it;
+  give, and much more on a shared CPU, where the threads wait for each other; ``--num-threads N`` overrides it;
 - a progress bar is on (``--no-progress`` turns it off) and TensorBoard logs go to ``<log folder>/tensorboard``
   (``-tb`` moves them, ``--no-tensorboard`` turns them off); neither applies to ``--optimize``;
 - the experiment manager is :class:`sb3_a2d.zoo.A2DExperimentManager` (stochastic evaluation on the gridworlds,
@@ -34,7 +33,8 @@ from sb3_a2d.zoo.registry import register_zoo_algorithms
 TRAIN_PROG = "python -m sb3_a2d.train"
 ENJOY_PROG = "python -m sb3_a2d.enjoy"
 TRAIN_HELP = (
-    "rl-zoo3's train with A2D (--algo a2d) and AsymmetricPPO (--algo asym_ppo) registered and the a2d_envs ids.\n"
+    "rl-zoo3's train with A2D (--algo a2d), A2DTRPO (--algo a2d_trpo) and AsymmetricPPO (--algo asym_ppo)\n"
+    "registered, and the a2d_envs ids.\n"
     "Defaults that differ from rl-zoo3: -conf the package's zoo_configs/<algo>.yml, --num-threads 1, a progress bar\n"
     "(--no-progress turns it off), TensorBoard logs in <log folder>/tensorboard (--no-tensorboard turns them off).\n"
 )
@@ -128,7 +128,7 @@ def enjoy_arguments(argv: Sequence[str]) -> list[str]:
 
 
 def enjoy(argv: Optional[Sequence[str]] = None) -> None:
-    """Run rl-zoo3's ``enjoy`` with A2D registered: it replays the trainee (``A2D.predict`` acts with it).
+    """Run rl-zoo3's ``enjoy`` with A2D registered: it replays the trainee (an A2D model's ``predict`` acts with it).
 
     :param argv: Command-line arguments (default: ``sys.argv[1:]``)
     """

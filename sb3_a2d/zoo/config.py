@@ -37,7 +37,7 @@ def config_folder() -> Path:
 def default_config_file(algo: str, env_id: str) -> Optional[str]:
     """The YAML file used when no ``-conf`` is given.
 
-    For this package's algorithms (``a2d``, ...): ``zoo_configs/<algo>.yml``. For rl-zoo's own algorithms
+    For this package's algorithms (``a2d``, ``a2d_trpo``, ...): ``zoo_configs/<algo>.yml``. For rl-zoo's own algorithms
     (``ppo``, ...): ``zoo_configs/<algo>.yml`` if it has an entry for ``env_id``, else ``None`` (rl-zoo's own
     ``hyperparams/<algo>.yml``).
 
@@ -130,8 +130,8 @@ def load_zoo_config(
 
     Example::
 
-        config = load_zoo_config("a2d", "a2d_envs/TigerDoor-v0", hyperparams={"trainee_keys": ["compact"]})
-        model = A2D(env=config.make_vec_env(seed=0), seed=0, **config.hyperparams)
+        config = load_zoo_config("a2d_trpo", "a2d_envs/TigerDoor-v0", hyperparams={"trainee_keys": ["compact"]})
+        model = A2DTRPO(env=config.make_vec_env(seed=0), seed=0, **config.hyperparams)
         model.learn(config.n_timesteps)
 
     :param algo: rl-zoo algorithm name (``"a2d"``, ``"ppo"``, ...)
@@ -202,13 +202,13 @@ def load_hyperparameters(
 
     Example::
 
-        from sb3_a2d import A2D
+        from sb3_a2d import A2DTRPO
         from sb3_a2d.zoo import load_hyperparameters
 
-        kwargs = load_hyperparameters("a2d", "a2d_envs/TigerDoor-v0")
+        kwargs = load_hyperparameters("a2d_trpo", "a2d_envs/TigerDoor-v0")
         # {'policy': 'MultiInputPolicy', 'expert_keys': ['state'], 'trainee_keys': ['image'],
-        #  'expert_update': 'trpo', 'policy_kwargs': {...}, ...}
-        model = A2D(env="a2d_envs/TigerDoor-v0", **kwargs)
+        #  'expert_reads_trainee_keys': False, 'policy_kwargs': {...}, ...}
+        model = A2DTRPO(env="a2d_envs/TigerDoor-v0", **kwargs)
 
     :param algo: rl-zoo algorithm name (``"a2d"``, ``"ppo"``, ...)
     :param env_id: Gymnasium id

@@ -12,7 +12,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.preprocessing import is_image_space
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_a2d import A2D, A2DEvalCallback
+from sb3_a2d import A2DAlgorithm, A2DEvalCallback
 
 #: Gymnasium entry points whose policies are evaluated stochastically (as rl-zoo does for MiniGrid and Atari):
 #: partially observed optima can be stochastic policies, and the paper evaluates the stochastic trainee
@@ -31,7 +31,7 @@ def evaluates_stochastically(env_id: str) -> bool:
 class _ExpertActor:
     """Something to ``predict`` with for ``evaluate_policy``: the expert of an A2D model."""
 
-    def __init__(self, model: A2D) -> None:
+    def __init__(self, model: A2DAlgorithm) -> None:
         self.model = model
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
@@ -64,8 +64,9 @@ class A2DExperimentManager(ExperimentManager):
 
     @property
     def is_a2d(self) -> bool:
-        """Whether the algorithm is A2D (or a subclass): then the trainee and the expert are both evaluated."""
-        return issubclass(ALGOS[self.algo], A2D)
+        """Whether the algorithm is an A2D one (either expert update): then the trainee and the expert are both
+        evaluated."""
+        return issubclass(ALGOS[self.algo], A2DAlgorithm)
 
     def create_callbacks(self) -> None:
         super().create_callbacks()
@@ -151,7 +152,7 @@ class A2DExperimentManager(ExperimentManager):
         )
         if self.is_a2d:
             lines.append(
-                f"  {'deploy:':<16} A2D.load({model_path!r}).save_trainee('trainee')  # a plain SB3 policy on the "
-                "trainee's keys"
+                f"  {'deploy:':<16} {type(model).__name__}.load({model_path!r}).save_trainee('trainee')  # a plain SB3 "
+                "policy on the trainee's keys"
             )
         print("\n".join(lines))

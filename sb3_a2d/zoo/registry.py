@@ -13,12 +13,13 @@ import rl_zoo3
 import rl_zoo3.hyperparams_opt
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from sb3_a2d.zoo.sampler import convert_a2d_params, sample_a2d_params
+from sb3_a2d.zoo.sampler import convert_a2d_params, sample_a2d_params, sample_a2d_trpo_params
 
 #: rl-zoo name -> the algorithm's class path. Classes are imported on registration, so adding an algorithm of this
 #: package is one line here (its YAML file goes to ``zoo_configs/<name>.yml``).
 ZOO_ALGORITHMS: dict[str, str] = {
     "a2d": "sb3_a2d.A2D",
+    "a2d_trpo": "sb3_a2d.A2DTRPO",
     "asym_ppo": "sb3_a2d.AsymmetricPPO",
 }
 
@@ -30,6 +31,7 @@ Converter = Callable[[dict[str, Any]], dict[str, Any]]
 #: sampler: ``"name": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params)``.
 ZOO_SAMPLERS: dict[str, tuple[Sampler, Converter]] = {
     "a2d": (sample_a2d_params, convert_a2d_params),
+    "a2d_trpo": (sample_a2d_trpo_params, convert_a2d_params),
     # PPO's search space: AsymmetricPPO takes PPO's arguments, its actor/critic keys stay the YAML entry's
     "asym_ppo": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params),
 }

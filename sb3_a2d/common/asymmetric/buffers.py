@@ -1,4 +1,7 @@
+"""Buffers of A2D: the rollout under the mixture policy and the imitation buffer D."""
+
 from collections.abc import Generator
+from typing import Any
 
 import numpy as np
 import torch as th
@@ -7,6 +10,7 @@ from stable_baselines3.common.buffers import DictRolloutBuffer
 from stable_baselines3.common.type_aliases import TensorDict
 from stable_baselines3.common.vec_env import VecNormalize
 
+from sb3_a2d.common.asymmetric.policies import distribution_params_dim
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 
 
@@ -15,11 +19,13 @@ class A2DRolloutBuffer(DictRolloutBuffer):
 
     Besides what ``DictRolloutBuffer`` keeps (with ``values`` = V_beta and ``log_probs`` = log pi_beta, so that
     GAE runs on the mixture's value), it stores the expert's and the trainee's log-probabilities of the action
-    taken and their own value estimates V_theta(s) and V_psi(b).
+    taken, their own value estimates V_theta(s) and V_psi(b), and the parameters of the trainee's action
+    distribution pi_psi(. | b) (see :func:`~sb3_a2d.common.asymmetric.policies.action_distribution_params`): the
+    expert's update reads the trainee's distribution from them instead of running the trainee again.
 
     :param buffer_size: Number of steps per environment
     :param observation_space: Dict observation space (the union of expert and trainee keys)
-    :param action_space: Action space
+    :param action_space: Action space (Discrete or Box)
     :param device: PyTorch device
     :param gae_lambda: Factor for trade-off of bias vs variance for Generalized Advantage Estimator
     :param gamma: Discount factor
@@ -30,22 +36,32 @@ class A2DRolloutBuffer(DictRolloutBuffer):
     trainee_log_probs: np.ndarray
     expert_values: np.ndarray
     trainee_values: np.ndarray
+    trainee_distribution_params: np.ndarray
 
     _extra_fields = ("expert_log_probs", "trainee_log_probs", "expert_values", "trainee_values")
+
+    def __init__(self, buffer_size: int, observation_space: spaces.Dict, action_space: spaces.Space, *args: Any, **kwargs: Any):
+        # Read by reset(), which the parent's __init__ calls
+        self.n_distribution_params = distribution_params_dim(action_space)
+        super().__init__(buffer_size, observation_space, action_space, *args, **kwargs)
 
     def reset(self) -> None:
         for name in self._extra_fields:
             setattr(self, name, np.zeros((self.buffer_size, self.n_envs), dtype=np.float32))
+        self.trainee_distribution_params = np.zeros(
+            (self.buffer_size, self.n_envs, self.n_distribution_params), dtype=np.float32
+        )
         super().reset()
 
     def add(  # type: ignore[override]
         self,
-        *args,
+        *args: Any,
         expert_log_prob: th.Tensor,
         trainee_log_prob: th.Tensor,
         expert_value: th.Tensor,
         trainee_value: th.Tensor,
-        **kwargs,
+        trainee_distribution_params: th.Tensor,
+        **kwargs: Any,
     ) -> None:
         """
         Same arguments as ``DictRolloutBuffer.add`` (``value`` = V_beta, ``log_prob`` = log pi_beta), plus:
@@ -54,16 +70,18 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         :param trainee_log_prob: log pi_psi(a | b) of the action taken
         :param expert_value: V_theta(s)
         :param trainee_value: V_psi(b)
+        :param trainee_distribution_params: The parameters of pi_psi(. | b), one row per env
         """
         self.expert_log_probs[self.pos] = expert_log_prob.cpu().numpy().flatten()
         self.trainee_log_probs[self.pos] = trainee_log_prob.cpu().numpy().flatten()
         self.expert_values[self.pos] = expert_value.cpu().numpy().flatten()
         self.trainee_values[self.pos] = trainee_value.cpu().numpy().flatten()
+        self.trainee_distribution_params[self.pos] = trainee_distribution_params.cpu().numpy()
         super().add(*args, **kwargs)
 
     def get(self, batch_size: int | None = None) -> Generator[A2DRolloutBufferSamples, None, None]:  # type: ignore[override]
         if not self.generator_ready:
-            for name in self._extra_fields:
+            for name in (*self._extra_fields, "trainee_distribution_params"):
                 setattr(self, name, self.swap_and_flatten(getattr(self, name)))
         # The parent flattens its own fields on the first call and yields minibatches via ``_get_samples``
         yield from super().get(batch_size)  # type: ignore[misc]
@@ -80,21 +98,8 @@ class A2DRolloutBuffer(DictRolloutBuffer):
             trainee_log_prob=self.to_torch(self.trainee_log_probs[batch_inds].flatten()),
             expert_values=self.to_torch(self.expert_values[batch_inds].flatten()),
             trainee_values=self.to_torch(self.trainee_values[batch_inds].flatten()),
-            indices=th.as_tensor(batch_inds, device=self.device),
+            trainee_distribution_params=self.to_torch(self.trainee_distribution_params[batch_inds]),
         )
-
-    def flat_observations(self, keys: tuple[str, ...]) -> TensorDict:
-        """The observations of ``keys``, every sample in the order that the samples' ``indices`` refer to.
-
-        :param keys: Observation keys
-        :return: one tensor per key, of length ``buffer_size * n_envs``
-        """
-        return {
-            key: self.to_torch(
-                self.observations[key] if self.generator_ready else self.swap_and_flatten(self.observations[key])
-            )
-            for key in keys
-        }
 
 
 class ImitationBuffer:

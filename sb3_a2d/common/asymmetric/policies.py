@@ -1,34 +1,22 @@
 """Policies whose parts read different keys of a Dict observation: an expert on the privileged keys, a trainee on
 the deployable ones."""
 
+import copy
 import importlib
 from collections.abc import Sequence
 from typing import Any, Optional, Union
 
+import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.distributions import Distribution
+from stable_baselines3.common.distributions import CategoricalDistribution, DiagGaussianDistribution, Distribution
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy, MultiInputActorCriticPolicy
 from stable_baselines3.common.preprocessing import get_action_dim, preprocess_obs
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor, MlpExtractor, create_mlp
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
-
-def sub_space(observation_space: spaces.Dict, keys: Sequence[str]) -> spaces.Dict:
-    """The Dict space holding only ``keys`` of ``observation_space``, in the given order."""
-    return spaces.Dict({key: observation_space[key] for key in keys})
-
-
-def select_keys(observation: dict[str, Any], keys: Sequence[str], who: str = "policy") -> dict[str, Any]:
-    """The sub-dict of ``observation`` with ``keys``; a clear error names any key that is missing."""
-    missing = [key for key in keys if key not in observation]
-    if missing:
-        raise ValueError(
-            f"The {who} reads the observation keys {list(keys)}, but {missing} are missing from the observation "
-            f"(it has {list(observation)}). Pass a dict that holds at least these keys."
-        )
-    return {key: observation[key] for key in keys}
+from sb3_a2d.common.asymmetric.keys import AsymmetricKeys, sub_space
 
 
 def import_class(path_or_class: Union[str, type]) -> type:
@@ -51,6 +39,43 @@ def actor_parameters(policy: ActorCriticPolicy) -> list[nn.Parameter]:
     if hasattr(policy, "log_std"):
         params[id(policy.log_std)] = policy.log_std
     return list(params.values())
+
+
+def distribution_params_dim(action_space: spaces.Space) -> int:
+    """The number of parameters :func:`action_distribution_params` gives per sample on ``action_space``."""
+    if isinstance(action_space, spaces.Discrete):
+        return int(action_space.n)
+    if isinstance(action_space, spaces.Box):
+        return 2 * int(np.prod(action_space.shape))
+    raise ValueError(f"Only Discrete and Box action spaces have distribution parameters here, got {action_space}.")
+
+
+def action_distribution_params(policy: ActorCriticPolicy, latent_pi: th.Tensor) -> th.Tensor:
+    """The parameters of ``policy``'s action distribution given its actor latent, one row per sample: the logits
+    (Categorical) or the mean and then the log standard deviation (DiagGaussian).
+
+    Logits are kept as the action net outputs them (unnormalized), so that :func:`distribution_from_params` builds
+    exactly the distribution ``policy.get_distribution`` builds.
+    """
+    action_params = policy.action_net(latent_pi)
+    if isinstance(policy.action_dist, DiagGaussianDistribution):
+        return th.cat([action_params, policy.log_std.expand_as(action_params)], dim=1)
+    return action_params
+
+
+def distribution_from_params(policy: ActorCriticPolicy, params: th.Tensor) -> Distribution:
+    """The action distribution of ``policy`` with the parameters of :func:`action_distribution_params`.
+
+    A copy of the policy's distribution object: SB3 distributions are updated in place, so the one returned here
+    stays as it is when the policy builds another.
+    """
+    distribution = copy.copy(policy.action_dist)
+    if isinstance(distribution, CategoricalDistribution):
+        return distribution.proba_distribution(action_logits=params)
+    if isinstance(distribution, DiagGaussianDistribution):
+        mean, log_std = th.chunk(params, 2, dim=1)
+        return distribution.proba_distribution(mean, log_std)
+    raise ValueError(f"Only Categorical and DiagGaussian distributions are rebuilt from parameters, got {distribution}.")
 
 
 class TraineeQNetwork(nn.Module):
@@ -109,8 +134,8 @@ class A2DPolicy(BasePolicy):
     :param observation_space: The env's Dict observation space
     :param action_space: Action space (Discrete or Box)
     :param lr_schedule: Learning rate schedule of both policies' optimizers
-    :param expert_keys: Keys the expert reads
-    :param trainee_keys: Keys the trainee reads
+    :param keys: The keys each network reads, ``AsymmetricKeys(expert=..., trainee=...)`` (the algorithm's
+        ``network_keys``)
     :param expert_class: ``ActorCriticPolicy`` subclass of the expert (or its dotted path)
     :param trainee_class: ``ActorCriticPolicy`` subclass of the trainee (or its dotted path)
     :param expert_kwargs: Keyword arguments of the expert only (override the shared ones)
@@ -131,8 +156,7 @@ class A2DPolicy(BasePolicy):
         observation_space: spaces.Dict,
         action_space: spaces.Space,
         lr_schedule: Schedule,
-        expert_keys: Sequence[str] = ("state",),
-        trainee_keys: Sequence[str] = ("image",),
+        keys: AsymmetricKeys,
         expert_class: Union[str, type[ActorCriticPolicy]] = MultiInputActorCriticPolicy,
         trainee_class: Union[str, type[ActorCriticPolicy]] = MultiInputActorCriticPolicy,
         expert_kwargs: Optional[dict[str, Any]] = None,
@@ -145,15 +169,15 @@ class A2DPolicy(BasePolicy):
         super().__init__(observation_space, action_space)
         if use_sde:
             raise ValueError("A2D does not support gSDE (use_sde=True): the mixture policy needs plain distributions.")
-        self.expert_keys = tuple(expert_keys)
-        self.trainee_keys = tuple(trainee_keys)
-        self.expert = self._build(expert_class, expert_keys, lr_schedule, policy_kwargs, expert_kwargs)
-        self.trainee = self._build(trainee_class, trainee_keys, lr_schedule, policy_kwargs, trainee_kwargs)
+        keys.check(observation_space)
+        self.keys = keys
+        self.expert = self._build(expert_class, keys["expert"], lr_schedule, policy_kwargs, expert_kwargs)
+        self.trainee = self._build(trainee_class, keys["trainee"], lr_schedule, policy_kwargs, trainee_kwargs)
         self.trainee_q = None
         if use_q:
             kwargs = {**policy_kwargs, **(trainee_kwargs or {})}
             self.trainee_q = TraineeQNetwork(
-                sub_space(observation_space, trainee_keys),
+                keys.space(observation_space, "trainee"),
                 action_space,
                 net_arch=q_net_arch,
                 activation_fn=import_class(kwargs.get("activation_fn", nn.Tanh)),
@@ -177,14 +201,16 @@ class A2DPolicy(BasePolicy):
         policy_class = import_class(policy_class)
         return policy_class(sub_space(self.observation_space, keys), self.action_space, lr_schedule, **kwargs)
 
-    def forward(self, *args, **kwargs):
+    def forward(self, *args: Any, **kwargs: Any) -> None:
         raise NotImplementedError("Call A2DPolicy.expert or A2DPolicy.trainee: the mixture has no single forward pass.")
 
-    def expert_observation(self, observation: PyTorchObs) -> PyTorchObs:
-        return select_keys(observation, self.expert_keys, who="expert")  # type: ignore[arg-type]
+    def expert_observation(self, observation: PyTorchObs) -> dict[str, th.Tensor]:
+        """The expert's keys of a (full) tensor observation."""
+        return self.keys.select(observation, "expert")  # type: ignore[arg-type]
 
-    def trainee_observation(self, observation: PyTorchObs) -> PyTorchObs:
-        return select_keys(observation, self.trainee_keys, who="trainee")  # type: ignore[arg-type]
+    def trainee_observation(self, observation: PyTorchObs) -> dict[str, th.Tensor]:
+        """The trainee's keys of a (full) tensor observation."""
+        return self.keys.select(observation, "trainee")  # type: ignore[arg-type]
 
     def expert_distribution(self, observation: PyTorchObs) -> Distribution:
         """pi_theta(. | s) on a (full or expert-only) tensor observation."""
@@ -198,11 +224,15 @@ class A2DPolicy(BasePolicy):
         # Acting is the trainee's job: it is what gets deployed
         return self.trainee._predict(self.trainee_observation(observation), deterministic)
 
-    def predict_expert(self, observation, state=None, episode_start=None, deterministic: bool = False):
+    def predict_expert(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Optional[tuple[np.ndarray, ...]] = None,
+        episode_start: Optional[np.ndarray] = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
         """``predict`` with the expert (needs the expert's keys), e.g. to evaluate it."""
-        return self.expert.predict(
-            select_keys(observation, self.expert_keys, who="expert"), state, episode_start, deterministic
-        )
+        return self.expert.predict(self.keys.select(observation, "expert"), state, episode_start, deterministic)
 
 
 class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
@@ -238,21 +268,10 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
     ) -> None:
         if kwargs.pop("share_features_extractor", False):
             raise ValueError("An asymmetric actor-critic cannot share its features extractor: its parts read different keys.")
-        if not isinstance(observation_space, spaces.Dict):
-            raise ValueError(
-                f"An asymmetric actor-critic needs a Dict observation space holding actor_keys={list(actor_keys)} and "
-                f"critic_keys={list(critic_keys)}, got {observation_space}."
-            )
-        for who, keys in (("actor", actor_keys), ("critic", critic_keys)):
-            missing = [key for key in keys if key not in observation_space.spaces]
-            if not keys or missing:
-                raise ValueError(
-                    f"{who}_keys={list(keys)} must be a non-empty subset of the observation keys "
-                    f"{list(observation_space.spaces)}; not found: {missing}"
-                )
+        keys = AsymmetricKeys(actor=actor_keys, critic=critic_keys)
+        keys.check(observation_space, fix="Set actor_keys and critic_keys to keys of the env's observation.")
         # Read by _build, which the parent's __init__ calls (plain attributes may be set before nn.Module.__init__)
-        self.actor_keys = tuple(actor_keys)
-        self.critic_keys = tuple(critic_keys)
+        self.keys = keys
         if "features_extractor_class" in kwargs:
             kwargs["features_extractor_class"] = import_class(kwargs["features_extractor_class"])
         self.critic_features_extractor_class = import_class(
@@ -264,14 +283,15 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
     def make_features_extractor(self) -> BaseFeaturesExtractor:
         """The actor's features extractor, on the actor's keys (the parent builds its extractors with this)."""
         return self.features_extractor_class(
-            sub_space(self.observation_space, self.actor_keys), **self.features_extractor_kwargs
+            self.keys.space(self.observation_space, "actor"),  # type: ignore[arg-type]
+            **self.features_extractor_kwargs,
         )
 
     def _build(self, lr_schedule: Schedule) -> None:
         # The parent made the value function's extractor with make_features_extractor too: rebuild it on its own keys
         critic_kwargs = self.critic_features_extractor_kwargs
         self.vf_features_extractor = self.critic_features_extractor_class(
-            sub_space(self.observation_space, self.critic_keys),
+            self.keys.space(self.observation_space, "critic"),  # type: ignore[arg-type]
             **(self.features_extractor_kwargs if critic_kwargs is None else critic_kwargs),
         )
         super()._build(lr_schedule)
@@ -286,8 +306,8 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
-            actor_keys=self.actor_keys,
-            critic_keys=self.critic_keys,
+            actor_keys=self.keys["actor"],
+            critic_keys=self.keys["critic"],
             critic_features_extractor_class=self.critic_features_extractor_class,
             critic_features_extractor_kwargs=self.critic_features_extractor_kwargs,
         )

@@ -1,3 +1,5 @@
+"""Named tuples of the samples that A2D's buffers yield."""
+
 from typing import NamedTuple
 
 import torch as th
@@ -21,5 +23,5 @@ class A2DRolloutBufferSamples(NamedTuple):
     trainee_log_prob: th.Tensor
     expert_values: th.Tensor
     trainee_values: th.Tensor
-    #: Positions of the samples in the flattened buffer (those of :meth:`A2DRolloutBuffer.flat_observations`)
-    indices: th.Tensor
+    #: The parameters of the trainee's action distribution at the rollout (see ``action_distribution_params``)
+    trainee_distribution_params: th.Tensor

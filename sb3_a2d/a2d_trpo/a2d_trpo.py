@@ -1,0 +1,301 @@
+"""A2D with the expert updated by a TRPO step (the paper's update for its gridworlds)."""
+
+import copy
+from collections.abc import Sequence
+from typing import Any, Callable, ClassVar, NamedTuple, Optional, TypeVar, Union
+
+import numpy as np
+import torch as th
+from sb3_contrib.common.utils import conjugate_gradient_solver, flat_grad
+from stable_baselines3.common.distributions import Distribution, kl_divergence
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from torch.nn import functional as F
+
+from sb3_a2d.a2d_trpo.policies import MultiInputPolicy
+from sb3_a2d.common.a2d_algorithm import A2DAlgorithm
+from sb3_a2d.common.asymmetric.policies import A2DPolicy, actor_parameters
+from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+
+SelfA2DTRPO = TypeVar("SelfA2DTRPO", bound="A2DTRPO")
+
+
+class ExpertObjective(NamedTuple):
+    """The objective the TRPO step maximises, and its parts, for one set of the expert's parameters."""
+
+    #: -(expert_policy_loss) + ent_coef * entropy - expert_divergence_coef * divergence
+    objective: th.Tensor
+    #: The expert's mean entropy on the rollout
+    entropy: th.Tensor
+    #: F on the rollout (None when ``expert_divergence_coef`` is 0: it is not computed then)
+    divergence: Optional[th.Tensor]
+
+
+class A2DTRPO(A2DAlgorithm):
+    """Adaptive Asymmetric DAgger (A2D), paper Algorithm 1, with the expert updated by a TRPO step (the paper's
+    update for its gridworlds); :class:`~sb3_a2d.A2D` updates it with PPO instead.
+
+    Each iteration gathers a rollout under the mixture of expert and trainee (:meth:`gather_under_mixture`),
+    refines the expert on it (:meth:`refine_expert`: one natural-gradient step of the importance-weighted A2D
+    objective in a KL trust region of ``target_kl``, then ``n_critic_updates`` epochs of minibatches of
+    ``batch_size`` on the value functions, as sb3-contrib's TRPO) and projects the trainee onto the expert
+    (:meth:`project_trainee`); see :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm` for the algorithm and the
+    arguments not listed here. The arguments of the step have sb3-contrib TRPO's names and meanings (rl-zoo's TRPO
+    hyperparameters carry over); unlike sb3-contrib's TRPO, the objective has an entropy bonus (``ent_coef``).
+
+    A TRPO step always has the trust region's size, so before the first reward is seen it moves the expert by that
+    much along noise at every iteration, and can make it deterministic before it has explored; PPO's step
+    (:class:`~sb3_a2d.A2D`) shrinks with the signal.
+
+    :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
+    :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
+    :param batch_size: Minibatch size of the value functions' updates
+    :param target_kl: The trust region: the largest KL between the expert before and after the step. With
+        ``expert_divergence_coef`` > 0 the step is also no longer than the one that maximises the objective's
+        quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust region's edge
+        would lose more divergence than it gains, and the line search could reject every shortening of it
+    :param n_critic_updates: Number of epochs of the value functions' updates per iteration
+    :param cg_max_steps: Maximum number of steps of the conjugate gradient solver of the Fisher-vector product
+    :param cg_damping: Damping of the Fisher-vector product
+    :param line_search_shrinking_factor: Step-size reduction factor of the backtracking line search
+    :param line_search_max_iter: Maximum number of steps of the line search
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
+    refused_arguments: ClassVar[dict[str, str]] = {
+        "n_epochs": "it is PPO's number of epochs, an argument of A2D (sb3_a2d.A2D, the PPO expert update); "
+        "A2DTRPO fits its value functions for n_critic_updates epochs: use A2DTRPO(..., n_critic_updates=...).",
+        "clip_range": "it is an argument of A2D (sb3_a2d.A2D, the PPO expert update); A2DTRPO's step is bounded by "
+        "its trust region, target_kl.",
+        "vf_coef": "it is an argument of A2D (sb3_a2d.A2D, the PPO expert update, whose loss adds the value loss); "
+        "A2DTRPO fits its value functions on their own.",
+        "expert_update": "A2DTRPO is the TRPO expert update; for the PPO update use sb3_a2d.A2D (without "
+        "expert_update).",
+        "trust_region_kl": "the trust region is A2DTRPO(target_kl=...).",
+    }
+
+    def __init__(
+        self,
+        policy: Union[str, type[A2DPolicy]],
+        env: Union[GymEnv, str],
+        expert_keys: Sequence[str] = ("state",),
+        trainee_keys: Sequence[str] = ("image",),
+        privileged_keys: Optional[Sequence[str]] = None,
+        expert_reads_trainee_keys: bool = True,
+        beta: Union[float, Callable[[int], float]] = 1.0,
+        beta_decay: float = 0.8,
+        train_expert: bool = True,
+        expert: Union[None, str, ActorCriticPolicy] = None,
+        use_q: bool = False,
+        imitation_buffer_size: int = 5000,
+        imitation_epochs: int = 2,
+        imitation_batch_size: int = 64,
+        imitation_learning_rate: float = 3e-4,
+        learning_rate: Union[float, Schedule] = 3e-4,
+        n_steps: int = 2048,
+        batch_size: int = 64,
+        gamma: float = 0.995,
+        gae_lambda: float = 0.9,
+        target_kl: float = 0.01,
+        n_critic_updates: int = 10,
+        cg_max_steps: int = 15,
+        cg_damping: float = 0.1,
+        line_search_shrinking_factor: float = 0.8,
+        line_search_max_iter: int = 10,
+        normalize_advantage: bool = True,
+        relative_advantage_std_floor: float = 0.02,
+        max_importance_weight: Optional[float] = 10.0,
+        expert_divergence_coef: float = 1.0,
+        ent_coef: Union[float, str, Schedule] = 0.01,
+        max_grad_norm: float = 0.5,
+        q_learning_rate: float = 3e-4,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        stats_window_size: int = 100,
+        tensorboard_log: Optional[str] = None,
+        policy_kwargs: Optional[dict[str, Any]] = None,
+        verbose: int = 0,
+        seed: Optional[int] = None,
+        device: Union[th.device, str] = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(
+            policy,
+            env,
+            expert_keys=expert_keys,
+            trainee_keys=trainee_keys,
+            privileged_keys=privileged_keys,
+            expert_reads_trainee_keys=expert_reads_trainee_keys,
+            beta=beta,
+            beta_decay=beta_decay,
+            train_expert=train_expert,
+            expert=expert,
+            use_q=use_q,
+            imitation_buffer_size=imitation_buffer_size,
+            imitation_epochs=imitation_epochs,
+            imitation_batch_size=imitation_batch_size,
+            imitation_learning_rate=imitation_learning_rate,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            normalize_advantage=normalize_advantage,
+            relative_advantage_std_floor=relative_advantage_std_floor,
+            max_importance_weight=max_importance_weight,
+            expert_divergence_coef=expert_divergence_coef,
+            ent_coef=ent_coef,
+            vf_coef=0.0,  # the value functions are fitted on their own
+            max_grad_norm=max_grad_norm,
+            q_learning_rate=q_learning_rate,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=False,
+        )
+        self.target_kl = target_kl
+        self.n_critic_updates = n_critic_updates
+        self.cg_max_steps = cg_max_steps
+        self.cg_damping = cg_damping
+        self.line_search_shrinking_factor = line_search_shrinking_factor
+        self.line_search_max_iter = line_search_max_iter
+        if _init_setup_model:
+            self._setup_model()
+
+    def _validate(self) -> None:
+        super()._validate()
+        if not self.target_kl > 0.0:
+            raise ValueError(f"target_kl, the trust region of the TRPO step, must be > 0, got {self.target_kl}.")
+
+    def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """TRPO's surrogate of the A2D gradient: -w A r, with r = pi_theta / pi_theta_old. At beta = 1, w = 1 and this
+        is exactly TRPO's loss.
+
+        :param batch: Rollout samples
+        :param log_prob: log pi_theta(a | s) under the current parameters
+        :return: the loss and the ratio r
+        """
+        weighted_advantages = self.weighted_advantages(batch)
+        ratio = th.exp(log_prob - batch.expert_log_prob)
+        return -(weighted_advantages * ratio).mean(), ratio
+
+    def expert_objective(
+        self, batch: A2DRolloutBufferSamples, actions: th.Tensor, distribution: Distribution, ent_coef: float
+    ) -> ExpertObjective:
+        """What the TRPO step maximises, for the expert's distribution on the rollout under some parameters (those
+        of the gradient, and each candidate of the line search): the surrogate, the entropy bonus and, with
+        ``expert_divergence_coef`` > 0, minus the weighted divergence F.
+
+        :param batch: The whole rollout
+        :param actions: Its actions, as the distribution takes them
+        :param distribution: The expert's action distribution on the rollout
+        :param ent_coef: The entropy coefficient now
+        """
+        policy_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
+        entropy = distribution.entropy().mean()
+        objective = -policy_loss + ent_coef * entropy
+        divergence = None
+        if self.expert_divergence_coef > 0:
+            divergence = self.divergence_on_rollout(batch, distribution)
+            objective = objective - self.expert_divergence_coef * divergence
+        return ExpertObjective(objective, entropy, divergence)
+
+    def update_expert(self) -> None:
+        """One natural-gradient step of :meth:`expert_objective` in the trust region ``target_kl``, found by a
+        backtracking line search, then ``n_critic_updates`` epochs of minibatch steps on the value functions."""
+        # The natural-gradient step follows sb3-contrib's TRPO (MIT), reusing its solver and flat_grad
+        batch = next(self.rollout_buffer.get(batch_size=None))
+        expert_obs = self.policy.expert_observation(batch.observations)
+        actions = self._actions(batch)
+        params = actor_parameters(self.expert)
+        ent_coef = self._current_ent_coef()
+        with th.no_grad():
+            old_distribution = copy.copy(self.expert.get_distribution(expert_obs))
+        distribution = self.expert.get_distribution(expert_obs)
+        current = self.expert_objective(batch, actions, distribution, ent_coef)
+        kl_div = kl_divergence(distribution, old_distribution).mean()
+
+        objective_grad = flat_grad(current.objective, params, retain_graph=True)
+        kl_grad = flat_grad(kl_div, params, create_graph=True, retain_graph=True)
+
+        def fisher_vector_product(vector: th.Tensor, retain_graph: bool = True) -> th.Tensor:
+            return flat_grad((kl_grad * vector).sum(), params, retain_graph=retain_graph) + self.cg_damping * vector
+
+        direction = conjugate_gradient_solver(fisher_vector_product, objective_grad, max_iter=self.cg_max_steps)
+        curvature = max(float(th.dot(direction, fisher_vector_product(direction, retain_graph=False))), 1e-12)
+        max_step = np.sqrt(2 * self.target_kl / curvature)
+        if self.expert_divergence_coef > 0:
+            # The divergence's curvature along the direction is about coef x the Fisher's (the trainee imitates the
+            # old expert): the quadratic model's maximum along it lies at gain / (coef x curvature)
+            gain = float(th.dot(objective_grad, direction))
+            max_step = min(max_step, max(gain, 0.0) / (self.expert_divergence_coef * curvature))
+        originals = [param.detach().clone() for param in params]
+        success, step_kl, accepted = False, 0.0, current
+        with th.no_grad():
+            coefficient = 1.0
+            for _ in range(self.line_search_max_iter):
+                self._set_flat(params, originals, coefficient * max_step * direction)
+                distribution = self.expert.get_distribution(expert_obs)
+                candidate = self.expert_objective(batch, actions, distribution, ent_coef)
+                step_kl = kl_divergence(distribution, old_distribution).mean().item()
+                if step_kl < self.target_kl and candidate.objective.item() > current.objective.item():
+                    success, accepted = True, candidate
+                    break
+                coefficient *= self.line_search_shrinking_factor
+            if not success:
+                self._set_flat(params, originals, th.zeros_like(direction))
+                step_kl = 0.0
+
+        value_losses = []
+        for _ in range(self.n_critic_updates):
+            for minibatch in self.rollout_buffer.get(self.batch_size):
+                values = self.expert.predict_values(self.policy.expert_observation(minibatch.observations)).flatten()
+                value_loss = F.mse_loss(minibatch.returns, values)
+                self.expert.optimizer.zero_grad()
+                value_loss.backward()
+                # The actor moved in its trust region already: keep value gradients off shared parameters
+                for param in params:
+                    param.grad = None
+                th.nn.utils.clip_grad_norm_(self.expert.parameters(), self.max_grad_norm)
+                self.expert.optimizer.step()
+                self._fit_trainee_critics(minibatch)
+                value_losses.append(value_loss.item())
+        self._n_updates += 1
+        self.logger.record("train/policy_objective", accepted.objective.item())
+        self.logger.record("train/kl_divergence_loss", step_kl)
+        self.logger.record("train/is_line_search_success", float(success))
+        if accepted.divergence is not None:
+            self.logger.record("train/divergence", accepted.divergence.item())
+        self.logger.record("train/entropy_loss", -current.entropy.item())
+        self.logger.record("train/expert_value_loss", np.mean(value_losses))
+
+    @staticmethod
+    def _set_flat(params: list[th.nn.Parameter], originals: list[th.Tensor], step: th.Tensor) -> None:
+        start = 0
+        for param, original in zip(params, originals):
+            n_params = param.numel()
+            param.data = original + step[start : start + n_params].view(param.shape)
+            start += n_params
+
+    def learn(
+        self: SelfA2DTRPO,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "A2DTRPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfA2DTRPO:
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

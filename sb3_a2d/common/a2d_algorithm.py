@@ -1,0 +1,774 @@
+"""The part of A2D that does not depend on how the expert is updated (Warrington et al., "Robust Asymmetric
+Learning in POMDPs", ICML 2021): mixture rollouts, the imitation buffer and the projection, the value functions,
+the importance weights, the divergence term, the beta schedule, expert loading and saving.
+
+:class:`sb3_a2d.A2D` updates the expert with PPO's clipped surrogate, :class:`sb3_a2d.A2DTRPO` with a TRPO step.
+"""
+
+import copy
+import warnings
+from collections.abc import Sequence
+from typing import Any, Callable, ClassVar, Optional, TypeVar, Union
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import Distribution, kl_divergence
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+from stable_baselines3.common.save_util import load_from_zip_file
+from stable_baselines3.common.type_aliases import GymEnv, PyTorchObs, Schedule
+from stable_baselines3.common.utils import FloatSchedule, LinearSchedule, explained_variance, obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnv
+from torch.nn import functional as F
+
+from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer, ImitationBuffer
+from sb3_a2d.common.asymmetric.keys import AsymmetricKeys, sub_space
+from sb3_a2d.common.asymmetric.policies import (
+    A2DPolicy,
+    action_distribution_params,
+    actor_parameters,
+    distribution_from_params,
+)
+from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+
+SelfA2DAlgorithm = TypeVar("SelfA2DAlgorithm", bound="A2DAlgorithm")
+
+#: Below this, beta is set to exactly 0 so the expert stops acting (and the gradient becomes unbiased)
+BETA_EPSILON = 1e-3
+
+
+def mixture_log_prob(expert_log_prob: th.Tensor, trainee_log_prob: th.Tensor, beta: float) -> th.Tensor:
+    """log pi_beta(a | s, b) = log(beta pi_theta(a | s) + (1 - beta) pi_psi(a | b)), computed stably."""
+    if beta >= 1.0:
+        return expert_log_prob
+    if beta <= 0.0:
+        return trainee_log_prob
+    return th.logaddexp(expert_log_prob + np.log(beta), trainee_log_prob + np.log1p(-beta))
+
+
+def latent_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
+    """The actor's latent and the value of ``policy`` from a single pass through its features extractor.
+
+    Same computation as ``ActorCriticPolicy.forward`` (Stable-Baselines3, MIT), stopping before the distribution.
+    """
+    features = policy.extract_features(obs)
+    if policy.share_features_extractor:
+        latent_pi, latent_vf = policy.mlp_extractor(features)
+    else:
+        pi_features, vf_features = features
+        latent_pi = policy.mlp_extractor.forward_actor(pi_features)
+        latent_vf = policy.mlp_extractor.forward_critic(vf_features)
+    return latent_pi, policy.value_net(latent_vf).flatten()
+
+
+def a2d_network_keys(
+    expert_keys: Sequence[str], trainee_keys: Sequence[str], expert_reads_trainee_keys: bool
+) -> AsymmetricKeys:
+    """The keys each of A2D's networks reads, from its arguments: the trainee ``trainee_keys``; the expert
+    ``expert_keys`` and, with ``expert_reads_trainee_keys``, the trainee's too."""
+    expert_observation_keys = tuple(expert_keys)
+    if expert_reads_trainee_keys:
+        expert_observation_keys += tuple(key for key in trainee_keys if key not in expert_observation_keys)
+    return AsymmetricKeys(expert=expert_observation_keys, trainee=trainee_keys)
+
+
+class A2DAlgorithm(OnPolicyAlgorithm):
+    """Adaptive Asymmetric DAgger (A2D), paper Algorithm 1, without its expert update (base class of
+    :class:`~sb3_a2d.A2D`, the PPO update, and :class:`~sb3_a2d.A2DTRPO`, the TRPO update).
+
+    An expert pi_theta(a | s) that reads privileged keys of a Dict observation (``expert_keys``, e.g. the true
+    state) is trained, with an importance-weighted policy gradient, to maximise the return of a trainee
+    pi_psi(a | b) that reads only deployable keys (``trainee_keys``, e.g. an image), while the trainee imitates it.
+    Each iteration (:meth:`train`) runs three steps:
+
+    1. :meth:`gather_under_mixture`: ``n_steps`` steps per env under pi_beta = beta pi_theta + (1 - beta) pi_psi;
+       GAE on V_beta = beta V_theta(s) + (1 - beta) V_psi(b); observations join the imitation buffer D;
+    2. :meth:`refine_expert`: the A2D gradient, eq. ``a2d_update``,
+       E[pi_theta(a|s) / pi_beta(a|s,b) * A * grad log pi_theta(a|s)], through the subclass's
+       :meth:`update_expert`; both value functions regress on the same returns, each on its own keys;
+    3. :meth:`project_trainee`: minimise the divergence F = KL(pi_theta(.|s) || pi_psi(.|b)) over D (the AIL step).
+
+    Then beta is multiplied by ``beta_decay`` (and set to 0 below 1e-3).
+    ``beta=1.0, beta_decay=1.0, expert_divergence_coef=0.0`` is plain RL of the expert in the MDP (the paper's
+    RL (MDP)); with ``expert_divergence_coef`` > 0 the expert is also pulled to the trainee.
+    ``train_expert=False, expert=...`` is the AIL baseline: asymmetric DAgger with a frozen expert, beta = 1 for
+    the first iteration and 0 after.
+
+    Acting (``predict``) uses the trainee, which needs only the trainee's keys; ``save_trainee`` exports it as a
+    plain SB3 policy. The imitation buffer D is not saved: after ``load`` it refills from new rollouts.
+
+    :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
+    :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
+    :param expert_keys: Privileged observation keys the expert reads (e.g. the simulator's state)
+    :param trainee_keys: Observation keys the trainee reads (what is available at deployment)
+    :param privileged_keys: Keys the trainee must never read; defaults to the expert keys
+    :param expert_reads_trainee_keys: Whether the expert also reads the trainee's keys, pi_theta(a | s, b). Then
+        every policy the trainee can represent is one the expert can represent, and the expert learns on the
+        trainee's view of the world (an egocentric view, say) as well as on the privileged state: an expert on the
+        privileged keys alone learns no faster than RL on those keys, which can be far slower than RL on the
+        deployable view. ``False`` is the paper's expert pi_theta(a | s); it saves the expert a features extractor
+        for the trainee's keys where the state already holds everything they show
+    :param beta: Initial mixing coefficient: the probability that the expert acts at each step; or a callable
+        ``iteration -> beta`` (iteration counted from 0)
+    :param beta_decay: beta is multiplied by this after every iteration (ignored for a callable ``beta``)
+    :param train_expert: Whether to refine the expert (``False``: AIL with a frozen expert)
+    :param expert: A pretrained expert: an ``ActorCriticPolicy`` on the expert keys, or the path of a saved model
+        (A2D, A2DTRPO, or an SB3 on-policy model on a Dict space of the expert keys)
+    :param use_q: Also learn the trainee's Q(b, a) and use Q(b, a) - V(b) as the expert's advantage
+    :param imitation_buffer_size: Capacity of the imitation buffer D (FIFO of observations)
+    :param imitation_epochs: Passes over D per iteration in the projection step
+    :param imitation_batch_size: Minibatch size of the projection step
+    :param imitation_learning_rate: Learning rate of the trainee's imitation optimizer
+    :param learning_rate: Learning rate of the expert (policy and value) and of the trainee's value function
+    :param n_steps: Number of steps per environment per iteration
+    :param batch_size: Minibatch size of the value function updates (and, for A2D, of the PPO update)
+    :param gamma: Discount factor
+    :param gae_lambda: GAE lambda; lower values reduce the bias of the asymmetric gradient (paper appendix)
+    :param normalize_advantage: Whether to normalize the advantages (before importance weighting)
+    :param relative_advantage_std_floor: Lower bound of the standard deviation used to normalize advantages, as a
+        fraction of the largest standard deviation of the returns seen in a rollout so far: once the returns are
+        nearly constant, normalizing by a tiny std blows noise up into full-size policy steps. Relative, so that
+        it means the same whatever the scale of the reward (until the first non-constant returns it is 0, and
+        advantages are normalized as PPO normalizes them)
+    :param max_importance_weight: If set, truncate the importance weights pi_theta_old / pi_beta at this value
+    :param expert_divergence_coef: Weight of the divergence F = KL(pi_theta(.|s) || pi_psi(.|b)) on the rollout in
+        the expert's loss; 0 is the paper's update. GAE advantages carry what the expert knows of the hidden state
+        (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the trainee cannot
+        represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the expert knows it
+        holds). This term keeps the expert where the trainee can follow it. F is in nats and the advantages are
+        normalized, so its weight does not depend on the reward's scale
+    :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
+        or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
+        a sharp policy at the end: the stochastic trainee is what gets evaluated)
+    :param vf_coef: Value function coefficient in the expert's loss (the subclass says whether it has one)
+    :param max_grad_norm: Maximum gradient norm of every gradient step
+    :param q_learning_rate: Learning rate of the trainee's Q function (``use_q=True``)
+    :param use_sde: Not supported; must be False
+    :param sde_sample_freq: Unused (gSDE is not supported)
+    :param stats_window_size: Window size for the rollout logging
+    :param tensorboard_log: The log location for tensorboard (if None, no logging)
+    :param policy_kwargs: Arguments of :class:`A2DPolicy`: ``expert_kwargs`` and ``trainee_kwargs`` for each
+        policy, other keys (``net_arch``, ...) shared by both
+    :param verbose: Verbosity level: 0 no output, 1 info, 2 debug
+    :param seed: Seed for the pseudo random generators
+    :param device: Device (cpu, cuda, ...) on which the code should be run
+    :param _init_setup_model: Whether or not to build the network at the creation of the instance
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": A2DPolicy}
+    #: Arguments this class refuses with a hint, because another class takes them or they were renamed:
+    #: name -> the sentence that says what to pass instead
+    refused_arguments: ClassVar[dict[str, str]] = {}
+    policy: A2DPolicy
+    rollout_buffer: A2DRolloutBuffer
+    expert: ActorCriticPolicy
+    trainee: ActorCriticPolicy
+
+    def __new__(cls: type[SelfA2DAlgorithm], *args: Any, **kwargs: Any) -> SelfA2DAlgorithm:
+        # Python's own TypeError would only say "unexpected keyword argument": say which class takes it
+        for name in kwargs:
+            if name in cls.refused_arguments:
+                raise TypeError(f"{cls.__name__} does not take {name}: {cls.refused_arguments[name]}")
+        return super().__new__(cls)
+
+    def __init__(
+        self,
+        policy: Union[str, type[A2DPolicy]],
+        env: Union[GymEnv, str],
+        expert_keys: Sequence[str] = ("state",),
+        trainee_keys: Sequence[str] = ("image",),
+        privileged_keys: Optional[Sequence[str]] = None,
+        expert_reads_trainee_keys: bool = True,
+        beta: Union[float, Callable[[int], float]] = 1.0,
+        beta_decay: float = 0.8,
+        train_expert: bool = True,
+        expert: Union[None, str, ActorCriticPolicy] = None,
+        use_q: bool = False,
+        imitation_buffer_size: int = 5000,
+        imitation_epochs: int = 2,
+        imitation_batch_size: int = 64,
+        imitation_learning_rate: float = 3e-4,
+        learning_rate: Union[float, Schedule] = 3e-4,
+        n_steps: int = 2048,
+        batch_size: int = 64,
+        gamma: float = 0.995,
+        gae_lambda: float = 0.9,
+        normalize_advantage: bool = True,
+        relative_advantage_std_floor: float = 0.02,
+        max_importance_weight: Optional[float] = 10.0,
+        expert_divergence_coef: float = 1.0,
+        ent_coef: Union[float, str, Schedule] = 0.01,
+        vf_coef: float = 0.5,
+        max_grad_norm: float = 0.5,
+        q_learning_rate: float = 3e-4,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        stats_window_size: int = 100,
+        tensorboard_log: Optional[str] = None,
+        policy_kwargs: Optional[dict[str, Any]] = None,
+        verbose: int = 0,
+        seed: Optional[int] = None,
+        device: Union[th.device, str] = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        if use_sde:
+            raise ValueError(f"{type(self).__name__} does not support gSDE (use_sde=True): pass use_sde=False.")
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=ent_coef,  # type: ignore[arg-type]
+            vf_coef=vf_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=False,
+            sde_sample_freq=sde_sample_freq,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            _init_setup_model=False,
+        )
+        self.expert_keys = tuple(expert_keys)
+        self.trainee_keys = tuple(trainee_keys)
+        self.privileged_keys = tuple(privileged_keys) if privileged_keys is not None else None
+        self.expert_reads_trainee_keys = expert_reads_trainee_keys
+        self.beta_schedule = beta if callable(beta) else None
+        self.beta = float(beta(0)) if callable(beta) else float(beta)
+        self.beta_decay = beta_decay
+        self.train_expert = train_expert
+        self.use_q = use_q
+        self.imitation_buffer_size = imitation_buffer_size
+        self.imitation_epochs = imitation_epochs
+        self.imitation_batch_size = imitation_batch_size
+        self.imitation_learning_rate = imitation_learning_rate
+        self.batch_size = batch_size
+        self.normalize_advantage = normalize_advantage
+        self.relative_advantage_std_floor = relative_advantage_std_floor
+        #: The largest standard deviation of the returns of a rollout so far (the scale of the advantage floor)
+        self.return_scale = 0.0
+        self.max_importance_weight = max_importance_weight
+        self.expert_divergence_coef = expert_divergence_coef
+        self.q_learning_rate = q_learning_rate
+        #: F(psi), the divergence over the imitation buffer D after the last projection (NaN before the first)
+        self.divergence = float("nan")
+        self._n_iterations = 0
+
+        #: Loaded into the expert by ``_setup_model`` (the subclass calls it once its own arguments are set)
+        self._pretrained_expert: Optional[ActorCriticPolicy] = None
+        if expert is not None:
+            self._check_keys()  # the expert keys must exist before the expert's space can be checked
+            self._pretrained_expert = self._load_expert(expert)
+            self.policy_kwargs = {
+                **self.policy_kwargs,
+                "expert_class": type(self._pretrained_expert),
+                "expert_kwargs": _constructor_kwargs(self._pretrained_expert),
+            }
+        if self.env is not None:
+            self._warn_batch_size()
+
+    # ----- set-up -----
+
+    @property
+    def network_keys(self) -> AsymmetricKeys:
+        """The keys each network reads (:func:`a2d_network_keys`); the policy is built with them and holds them
+        (``policy.keys``)."""
+        return a2d_network_keys(self.expert_keys, self.trainee_keys, self.expert_reads_trainee_keys)
+
+    def _check_keys(self) -> None:
+        """The observation space holds the keys of both networks, and the trainee reads no privileged key."""
+        AsymmetricKeys(expert=self.expert_keys, trainee=self.trainee_keys).check(
+            self.observation_space,
+            fix="Set expert_keys and trainee_keys to keys of the env's observation, e.g. expert_keys=('state',), "
+            "trainee_keys=('image',).",
+        )
+        privileged = self.expert_keys if self.privileged_keys is None else self.privileged_keys
+        leaked = [key for key in self.trainee_keys if key in privileged]
+        if leaked:
+            raise ValueError(
+                f"trainee_keys {list(self.trainee_keys)} include the privileged key(s) {leaked}: the trainee must run on "
+                "deployable observations only. Remove them from trainee_keys, or, if the expert should also read "
+                "them, pass privileged_keys listing only the truly privileged keys."
+            )
+
+    def _validate(self) -> None:
+        """Check the arguments before the networks are built (subclasses add the checks of their own)."""
+        self._check_keys()
+        if not isinstance(self.action_space, (spaces.Discrete, spaces.Box)):
+            raise ValueError(f"{type(self).__name__} supports Discrete and Box action spaces, got {self.action_space}.")
+        if self.beta_schedule is None and not 0.0 <= self.beta <= 1.0:
+            raise ValueError(f"beta must lie in [0, 1] (the probability that the expert acts), got {self.beta}.")
+        if not 0.0 <= self.beta_decay <= 1.0:
+            raise ValueError(f"beta_decay must lie in [0, 1] (1 keeps beta fixed), got {self.beta_decay}.")
+        if not self.expert_divergence_coef >= 0.0:
+            raise ValueError(
+                f"expert_divergence_coef must be >= 0 (0 is the paper's update), got {self.expert_divergence_coef}."
+            )
+
+    def _warn_batch_size(self) -> None:
+        buffer_size = self.env.num_envs * self.n_steps  # type: ignore[union-attr]
+        if buffer_size % self.batch_size > 0:
+            warnings.warn(
+                f"batch_size={self.batch_size} does not divide n_steps * n_envs = {buffer_size}: every epoch ends with "
+                f"a truncated minibatch of {buffer_size % self.batch_size} samples. Pick a batch_size that is a "
+                f"factor of n_steps * n_envs (n_steps={self.n_steps}, n_envs={self.env.num_envs})."  # type: ignore[union-attr]
+            )
+
+    def _setup_model(self) -> None:
+        # A saved model stores its tuples as lists
+        self.expert_keys, self.trainee_keys = tuple(self.expert_keys), tuple(self.trainee_keys)
+        if self.privileged_keys is not None:
+            self.privileged_keys = tuple(self.privileged_keys)
+        self._validate()
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        assert isinstance(self.observation_space, spaces.Dict)
+
+        keys = self.network_keys
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space, self.action_space, self.lr_schedule, keys=keys, use_q=self.use_q, **self.policy_kwargs
+        )
+        self.policy = self.policy.to(self.device)
+        self.expert = self.policy.expert
+        self.trainee = self.policy.trainee
+
+        # Only the keys that some network reads are stored
+        stored_space = sub_space(self.observation_space, keys.all_keys)
+        self.rollout_buffer = A2DRolloutBuffer(
+            self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
+        )
+        self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
+        # The projection step has its own optimizer: it moves only the parameters of the trainee's actor
+        self.imitation_optimizer = self.trainee.optimizer_class(
+            actor_parameters(self.trainee), lr=self.imitation_learning_rate, **self.trainee.optimizer_kwargs
+        )
+        if self.use_q:
+            assert self.policy.trainee_q is not None
+            self.q_optimizer = th.optim.Adam(self.policy.trainee_q.parameters(), lr=self.q_learning_rate)
+        self.ent_coef_schedule = _as_schedule(self.ent_coef, "ent_coef")
+        # Per-iteration loss records, so that each step can also be called on its own
+        self._trainee_value_losses: list[float] = []
+        self._q_losses: list[float] = []
+        if self._pretrained_expert is not None:
+            self.expert.load_state_dict(self._pretrained_expert.state_dict())
+            self._pretrained_expert = None
+
+    def _current_ent_coef(self) -> float:
+        return self.ent_coef_schedule(self._current_progress_remaining)
+
+    def _load_expert(self, expert: Union[str, ActorCriticPolicy]) -> ActorCriticPolicy:
+        """Resolve the ``expert`` argument to a policy whose observation space is the expert keys' sub-Dict."""
+        if isinstance(expert, str):
+            expert = _expert_from_file(expert, self.device)
+        if not isinstance(expert, ActorCriticPolicy):
+            raise ValueError(f"expert must be an ActorCriticPolicy or the path of a saved model, got {type(expert)}.")
+        assert isinstance(self.observation_space, spaces.Dict)
+        if self.expert_reads_trainee_keys and expert.observation_space == sub_space(self.observation_space, self.expert_keys):
+            # An expert trained on the privileged keys alone (e.g. RL in the MDP) reads only those
+            self.expert_reads_trainee_keys = False
+        expected = self.network_keys.space(self.observation_space, "expert")
+        if expert.observation_space != expected:
+            raise ValueError(
+                f"The expert's observation space {expert.observation_space} does not match the space of the keys the "
+                f"expert reads, {expected}. Pass an expert trained on exactly the keys {list(self.expert_keys)} or "
+                f"{list(self.network_keys['expert'])} (e.g. the expert of another A2D model), or set expert_keys to "
+                "the keys it was trained on."
+            )
+        if expert.action_space != self.action_space:
+            raise ValueError(f"The expert's action space {expert.action_space} differs from the env's {self.action_space}.")
+        return copy.deepcopy(expert).to(self.device)
+
+    # ----- step 1: gather under the mixture -----
+
+    def collect_rollouts(
+        self, env: VecEnv, callback: BaseCallback, rollout_buffer: RolloutBuffer, n_rollout_steps: int
+    ) -> bool:
+        """SB3's name for the first step of A2D: see :meth:`gather_under_mixture`."""
+        assert isinstance(rollout_buffer, A2DRolloutBuffer)
+        return self.gather_under_mixture(env, callback, rollout_buffer, n_rollout_steps)
+
+    def gather_under_mixture(
+        self, env: VecEnv, callback: BaseCallback, rollout_buffer: A2DRolloutBuffer, n_rollout_steps: int
+    ) -> bool:
+        """Step 1 (Algorithm 1, lines 7-10): roll out pi_beta, run GAE on V_beta, and append the observations to D.
+
+        Per env and per step the expert acts with probability beta, the trainee otherwise; both policies' log
+        probabilities and values, and the trainee's action distribution, are stored. Timeouts bootstrap with
+        V_beta of the terminal observation.
+
+        :return: False if a callback stopped the rollout
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        self.policy.set_training_mode(False)
+        rollout_buffer.reset()
+        callback.on_rollout_start()
+        used_keys = self.policy.keys.all_keys
+
+        for _ in range(n_rollout_steps):
+            with th.no_grad():
+                # Keys that no network reads (e.g. an unused image) are not converted
+                obs_tensor = obs_as_tensor({key: self._last_obs[key] for key in used_keys}, self.device)  # type: ignore[index]
+                actions, step = self._act_under_mixture(obs_tensor)
+            actions = actions.cpu().numpy()
+            clipped_actions = actions
+            if isinstance(self.action_space, spaces.Box):
+                clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
+
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self.num_timesteps += env.num_envs
+
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, dones)
+
+            for idx, done in enumerate(dones):
+                if (
+                    done
+                    and infos[idx].get("terminal_observation") is not None
+                    and infos[idx].get("TimeLimit.truncated", False)
+                ):
+                    terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
+                    with th.no_grad():
+                        rewards[idx] += self.gamma * self._mixture_value(terminal_obs)[0].item()
+
+            rollout_buffer.add(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                self._last_episode_starts,  # type: ignore[arg-type]
+                step["mixture_value"],
+                step["mixture_log_prob"],
+                expert_log_prob=step["expert_log_prob"],
+                trainee_log_prob=step["trainee_log_prob"],
+                expert_value=step["expert_value"],
+                trainee_value=step["trainee_value"],
+                trainee_distribution_params=step["trainee_distribution_params"],
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        with th.no_grad():
+            last_obs = {key: new_obs[key] for key in used_keys}  # type: ignore[index]
+            last_values = self._mixture_value(obs_as_tensor(last_obs, self.device))
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
+        # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used
+        self.imitation_buffer.add({key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()})
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, th.Tensor]]:
+        """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
+        expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
+        trainee_latent, trainee_value = latent_and_value(self.trainee, self.policy.trainee_observation(obs))
+        expert_params = action_distribution_params(self.expert, expert_latent)
+        trainee_params = action_distribution_params(self.trainee, trainee_latent)
+        if isinstance(self.action_space, spaces.Discrete):
+            # Straight from the logits: building torch Categoricals costs more than both networks on this path
+            expert_log_probs = th.log_softmax(expert_params, dim=-1)
+            trainee_log_probs = th.log_softmax(trainee_params, dim=-1)
+            mixture_log_probs = mixture_log_prob(expert_log_probs, trainee_log_probs, self.beta)
+            # Sampling pi_beta is the same as letting the expert act with probability beta, the trainee otherwise
+            actions = th.multinomial(th.exp(mixture_log_probs), 1)
+            expert_log_prob = expert_log_probs.gather(1, actions).flatten()
+            trainee_log_prob = trainee_log_probs.gather(1, actions).flatten()
+            actions = actions.flatten()
+        else:
+            expert_dist = distribution_from_params(self.expert, expert_params)
+            trainee_dist = distribution_from_params(self.trainee, trainee_params)
+            if self.beta >= 1.0:
+                actions = expert_dist.get_actions()
+            elif self.beta <= 0.0:
+                actions = trainee_dist.get_actions()
+            else:
+                expert_acts = th.rand(len(expert_value), device=self.device) < self.beta
+                actions = th.where(expert_acts[:, None], expert_dist.get_actions(), trainee_dist.get_actions())
+            expert_log_prob = expert_dist.log_prob(actions)
+            trainee_log_prob = trainee_dist.log_prob(actions)
+        return actions, {
+            "expert_log_prob": expert_log_prob,
+            "trainee_log_prob": trainee_log_prob,
+            "mixture_log_prob": mixture_log_prob(expert_log_prob, trainee_log_prob, self.beta),
+            "expert_value": expert_value,
+            "trainee_value": trainee_value,
+            "mixture_value": self.beta * expert_value + (1.0 - self.beta) * trainee_value,
+            "trainee_distribution_params": trainee_params,
+        }
+
+    def _mixture_value(self, obs: PyTorchObs) -> th.Tensor:
+        """V_beta = beta V_theta(s) + (1 - beta) V_psi(b) (Algorithm 1, line 10)."""
+        expert_value = self.expert.predict_values(self.policy.expert_observation(obs)).flatten()
+        trainee_value = self.trainee.predict_values(self.policy.trainee_observation(obs)).flatten()
+        return self.beta * expert_value + (1.0 - self.beta) * trainee_value
+
+    # ----- step 2: refine the expert -----
+
+    def refine_expert(self) -> None:
+        """Step 2 (Algorithm 1, line 11): the importance-weighted policy gradient of eq. ``a2d_update``.
+
+        With ``use_q``, the advantage is Q(b, a) - V(b) of the trainee instead of GAE on V_beta. Then
+        :meth:`update_expert` moves the expert (with ``expert_divergence_coef`` > 0, the divergence F on the rollout
+        joins its loss) and fits both value functions (and Q) on the same GAE returns, each on its own keys.
+        """
+        self.update_return_scale()
+        if self.use_q:
+            self._replace_advantages_with_trainee_q()
+        self.update_expert()
+
+    def update_expert(self) -> None:
+        """The expert's update on the rollout, with :meth:`expert_policy_loss`, and the value functions' fits
+        (:meth:`_fit_trainee_critics` for the trainee's); each subclass implements its own."""
+        raise NotImplementedError
+
+    def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """The expert's surrogate loss on a batch, given log pi_theta(a | s) under the current parameters; at
+        theta = theta_old its gradient is -E[w A grad log pi_theta], the A2D estimator (subclasses implement it
+        from :meth:`weighted_advantages`).
+
+        :return: the loss and the ratio r = pi_theta / pi_theta_old
+        """
+        raise NotImplementedError
+
+    def importance_weights(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
+        """w = pi_theta_old(a | s) / pi_beta(a | s, b), detached, optionally truncated at ``max_importance_weight``."""
+        weights = th.exp(batch.expert_log_prob - batch.old_log_prob)
+        if self.max_importance_weight is not None:
+            weights = th.clamp(weights, max=self.max_importance_weight)
+        return weights
+
+    def weighted_advantages(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
+        """w A: the importance weights times the (normalized) advantages of the batch."""
+        return self.importance_weights(batch) * self._normalized_advantages(batch.advantages)
+
+    def update_return_scale(self) -> None:
+        """Take the std of the rollout's returns into ``return_scale``, the largest so far."""
+        self.return_scale = max(self.return_scale, float(np.std(self.rollout_buffer.returns)))
+
+    def advantage_std_floor(self) -> float:
+        """The lower bound of the advantages' normalizing std now: ``relative_advantage_std_floor`` x the largest std
+        of a rollout's returns so far."""
+        return self.relative_advantage_std_floor * self.return_scale
+
+    def _normalized_advantages(self, advantages: th.Tensor) -> th.Tensor:
+        if not self.normalize_advantage or len(advantages) < 2:
+            return advantages
+        if self.return_scale == 0.0:
+            # Every return so far was the same (no reward seen yet, say): the advantages are the value functions'
+            # noise, and normalized they would be full-size steps along it
+            return th.zeros_like(advantages)
+        std = th.clamp(advantages.std(), min=self.advantage_std_floor()) + 1e-8
+        return (advantages - advantages.mean()) / std
+
+    def divergence_on_rollout(self, batch: A2DRolloutBufferSamples, distribution: Distribution) -> th.Tensor:
+        """F on a rollout batch: the mean KL(pi_theta(.|s) || pi_psi(.|b)), differentiable in theta only.
+
+        The trainee's distribution is the one the rollout stored: the trainee does not move between the rollout and
+        the expert's update, so it is the trainee's now, held fixed while its value function is fitted.
+
+        :param batch: Rollout samples
+        :param distribution: The expert's action distribution on the batch, under the current parameters
+        :return: the mean divergence
+        """
+        trainee_distribution = distribution_from_params(self.trainee, batch.trainee_distribution_params)
+        return kl_divergence(distribution, trainee_distribution).mean()
+
+    def _actions(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
+        if isinstance(self.action_space, spaces.Discrete):
+            return batch.actions.long().flatten()
+        return batch.actions
+
+    def _fit_trainee_critics(self, batch: A2DRolloutBufferSamples) -> None:
+        """One minibatch step of V_psi(b) (and Q(b, a)) on the returns; they read only the trainee's keys."""
+        trainee_obs = self.policy.trainee_observation(batch.observations)
+        value_loss = F.mse_loss(batch.returns, self.trainee.predict_values(trainee_obs).flatten())
+        self.trainee.optimizer.zero_grad()
+        value_loss.backward()
+        th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
+        self.trainee.optimizer.step()
+        self._trainee_value_losses.append(value_loss.item())
+        if self.use_q:
+            assert self.policy.trainee_q is not None
+            q_loss = F.mse_loss(batch.returns, self.policy.trainee_q(trainee_obs, batch.actions))
+            self.q_optimizer.zero_grad()
+            q_loss.backward()
+            th.nn.utils.clip_grad_norm_(self.policy.trainee_q.parameters(), self.max_grad_norm)
+            self.q_optimizer.step()
+            self._q_losses.append(q_loss.item())
+
+    def _replace_advantages_with_trainee_q(self) -> None:
+        """Advantages Q(b, a) - V_psi(b) (appendix "Estimating the Q Function"); the returns stay GAE's."""
+        assert self.policy.trainee_q is not None
+        buffer = self.rollout_buffer
+        n_samples = buffer.buffer_size * buffer.n_envs
+        with th.no_grad():
+            obs = {
+                key: th.as_tensor(buffer.observations[key].reshape(n_samples, *buffer.obs_shape[key]), device=self.device)
+                for key in self.policy.keys["trainee"]
+            }
+            actions = th.as_tensor(buffer.actions.reshape(n_samples, -1), device=self.device).float()
+            q_values = self.policy.trainee_q(obs, actions if isinstance(self.action_space, spaces.Box) else actions.flatten())
+            values = self.trainee.predict_values(obs).flatten()
+        buffer.advantages = (q_values - values).cpu().numpy().reshape(buffer.buffer_size, buffer.n_envs)
+
+    # ----- step 3: project the trainee -----
+
+    def project_trainee(self) -> None:
+        """Step 3 (Algorithm 1, line 12): the AIL step, eq. ``variational:gradient``.
+
+        Minimise F(psi) = E_D[KL(pi_theta(.|s) || pi_psi(.|b))] over the imitation buffer for ``imitation_epochs``
+        passes, the expert's labels recomputed now and detached; then measure F(psi) over D into ``divergence``.
+        """
+        self.policy.set_training_mode(True)
+        losses = []
+        params = actor_parameters(self.trainee)
+        for _ in range(self.imitation_epochs):
+            for obs in self.imitation_buffer.get(self.imitation_batch_size):
+                with th.no_grad():
+                    expert_distribution = self.policy.expert_distribution(obs)
+                loss = kl_divergence(expert_distribution, self.policy.trainee_distribution(obs)).mean()
+                self.imitation_optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
+                self.imitation_optimizer.step()
+                losses.append(loss.item())
+        self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)
+        self.divergence = self.divergence_on_buffer()
+
+    def divergence_on_buffer(self, batch_size: int = 1024) -> float:
+        """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) over the imitation buffer D, under the current policies."""
+        self.policy.set_training_mode(False)
+        total, count = 0.0, 0
+        with th.no_grad():
+            for obs in self.imitation_buffer.get(batch_size, shuffle=False):
+                kl = kl_divergence(self.policy.expert_distribution(obs), self.policy.trainee_distribution(obs))
+                total += kl.sum().item()
+                count += len(kl)
+        return total / count if count > 0 else float("nan")
+
+    # ----- the loop -----
+
+    def train(self) -> None:
+        """One A2D update after :meth:`gather_under_mixture`: refine the expert, project the trainee, anneal beta."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate([self.expert.optimizer, self.trainee.optimizer])
+        self._trainee_value_losses, self._q_losses = [], []
+        if self.train_expert:
+            self.refine_expert()
+        self.project_trainee()
+        self._log_iteration()
+        self._n_iterations += 1
+        self.beta = self._next_beta()
+
+    def _next_beta(self) -> float:
+        if self.beta_schedule is not None:
+            beta = float(self.beta_schedule(self._n_iterations))
+            if not 0.0 <= beta <= 1.0:
+                raise ValueError(
+                    f"The beta schedule returned {beta} at iteration {self._n_iterations}; it must lie in [0, 1]."
+                )
+        elif not self.train_expert:
+            beta = 0.0  # AIL: the expert acts in the first iteration only
+        else:
+            beta = self.beta * self.beta_decay
+        return 0.0 if beta < BETA_EPSILON else beta
+
+    def _log_iteration(self) -> None:
+        weights = np.exp(self.rollout_buffer.expert_log_probs - self.rollout_buffer.log_probs)
+        self.logger.record("a2d/beta", self.beta)
+        self.logger.record("a2d/divergence", self.divergence)
+        self.logger.record("a2d/importance_weight_mean", float(np.mean(weights)))
+        self.logger.record("a2d/importance_weight_max", float(np.max(weights)))
+        if self._trainee_value_losses:
+            self.logger.record("train/trainee_value_loss", np.mean(self._trainee_value_losses))
+        if self._q_losses:
+            self.logger.record("train/q_loss", np.mean(self._q_losses))
+        self.logger.record(
+            "train/explained_variance",
+            explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()),
+        )
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+
+    # ----- deployment and saving -----
+
+    def predict_expert(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Optional[tuple[np.ndarray, ...]] = None,
+        episode_start: Optional[np.ndarray] = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
+        """Act with the expert (needs the expert's keys); ``predict`` acts with the trainee."""
+        return self.policy.predict_expert(observation, state, episode_start, deterministic)
+
+    def save_trainee(self, path: str) -> None:
+        """Write the trainee as a plain SB3 policy file, to deploy on the trainee's keys alone.
+
+        ``type(model.trainee).load(path)`` returns an ``ActorCriticPolicy`` whose observation space holds only the
+        trainee keys; its ``predict({"image": ...})`` equals ``model.predict(full_observation)``.
+        """
+        self.trainee.save(path)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [
+            *super()._excluded_save_params(),
+            "imitation_buffer",
+            "_trainee_value_losses",
+            "_q_losses",
+            "_pretrained_expert",
+        ]
+
+    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
+        state_dicts = ["policy", "expert.optimizer", "trainee.optimizer", "imitation_optimizer"]
+        if self.use_q:
+            state_dicts.append("q_optimizer")
+        return state_dicts, []
+
+
+def _expert_from_file(path: str, device: Union[th.device, str]) -> ActorCriticPolicy:
+    """The expert of a saved A2D model (either expert update), or the policy of a saved SB3 on-policy model."""
+    data, params, _ = load_from_zip_file(path, device=device)
+    if data is None or "policy_class" not in data:
+        raise ValueError(f"{path!r} is not a saved SB3 model (no policy_class in its data).")
+    policy_class = data["policy_class"]
+    if issubclass(policy_class, A2DPolicy):
+        policy = policy_class(
+            data["observation_space"],
+            data["action_space"],
+            lambda _: 0.0,
+            keys=a2d_network_keys(data["expert_keys"], data["trainee_keys"], data["expert_reads_trainee_keys"]),
+            use_q=data["use_q"],
+            **data.get("policy_kwargs", {}),
+        )
+        policy.load_state_dict(params["policy"])
+        return policy.expert
+    if issubclass(policy_class, ActorCriticPolicy):
+        policy = policy_class(data["observation_space"], data["action_space"], lambda _: 0.0, **data.get("policy_kwargs", {}))
+        policy.load_state_dict(params["policy"])
+        return policy
+    raise ValueError(f"The model in {path!r} has a {policy_class}, not an ActorCriticPolicy.")
+
+
+def _as_schedule(value: Union[float, str, Schedule], name: str) -> FloatSchedule:
+    """A float, a schedule, or ``"lin_<start>"`` (linear from ``start`` to 0, as rl-zoo writes it) as a schedule."""
+    if isinstance(value, str):
+        if not value.startswith("lin_"):
+            raise ValueError(f"{name}={value!r}: a string must be 'lin_<value>' (linear decay to 0), e.g. 'lin_0.01'.")
+        return FloatSchedule(LinearSchedule(float(value[4:]), 0.0, 1.0))
+    return FloatSchedule(value)
+
+
+def _constructor_kwargs(policy: ActorCriticPolicy) -> dict[str, Any]:
+    """Keyword arguments that rebuild ``policy`` on its spaces (so a saved A2D model can rebuild its expert)."""
+    kwargs = policy._get_constructor_parameters()
+    for name in ("observation_space", "action_space", "lr_schedule", "use_sde"):
+        kwargs.pop(name, None)
+    return kwargs
