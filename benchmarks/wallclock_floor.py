@@ -1,5 +1,5 @@
 """The main figure's wall-clock floor on this machine: the work its runs cannot avoid at the zoo entries' settings,
-against the target of 30 minutes per seed on 2 cores (issue 4).
+against the target of 30 minutes per seed on 2 cores.
 
 Each image method runs a few iterations through the harness (``run``, as ``--workers`` runs it, no evaluation)
 with every :class:`SmallCNN` call counted by batch size and by whether a backward pass follows it (grad enabled

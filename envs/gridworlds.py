@@ -267,7 +267,7 @@ class GridWorldEnv(gym.Env):
         if self.image_noise == 0.0:
             return _PIXEL_LEVELS[rows // _NOISE_TABLE_WIDTH]
         # One uniform 16-bit draw per pixel picks a Gaussian quantile from the noise table: the same
-        # distribution as clip(round(clean + N(0, sigma^2))), but ~4x faster than drawing normals
+        # distribution as clip(round(clean + N(0, sigma^2))), without drawing a normal per pixel
         uniform = self.np_random.bit_generator.random_raw(self._raw_draws).view(np.uint16)[: rows.size]
         rows += uniform.reshape(rows.shape)
         return self._noise_table.take(rows)

@@ -5,10 +5,7 @@
 # two keys. Each part has its own features extractor (the small CNN for the image, flattening for the state).
 # The settings are ppo.yml's (gamma 0.995, lambda 0.9, 2048 interactions per iteration as 8 envs x 256 steps,
 # minibatches of 256, a learning rate decayed linearly from 3e-4), so that RL (Asym) differs from RL (Image) in its
-# value function alone; they are not tuned for it. (The entry had minibatches of 64 and a constant rate before,
-# with which RL (MDP) had been unstable; they also made RL (Asym) the slowest run of the main figure.)
-# Measured through the reproduction harness, RL (Asym), seeds 0 / 1 / 2 / 3 / 4, 400k, final stochastic return:
-# Tiger Door 1.31 / -73.9 / 1.99 / -3.39 / 1.98 (optimum 2), Frozen Lake 2.06 / 2.12 / 4.00 / -27.7 / 2.33 (optimum 4).
+# value function alone; they are not tuned for it (ppo.yml says why they differ from A2D's).
 
 a2d_envs/TigerDoor-v0: &gridworld
   n_timesteps: !!float 2e5

@@ -5,11 +5,8 @@
 # as a whole): --env-kwargs observation_keys:"['state']" is RL (MDP), observation_keys:"['compact']" RL (compact).
 # The settings follow A2D's (gamma 0.995, lambda 0.9, 2048 steps per iteration as 8 envs x 256 steps), except
 # for minibatches of 256 and a learning rate decayed linearly from 3e-4: with A2D's minibatches of 64 and a constant
-# rate, RL (MDP) fell from the MDP optimum and back again through 400k (Tiger Door: 5.9 at 41k, -7.7 at 328k;
-# Frozen Lake: 6.5 at the end). Measured through the reproduction harness, RL (MDP), seeds 0 / 1 / 2 / 3 / 4, 400k:
-# Tiger Door at its optimum (6.0) from 82k / 143k / 123k / 61k / 184k on; Frozen Lake 9.70 / 9.81 / 9.19 / 10.62 /
-# 9.32 at the end (optimum 10.67). It still dips on the way: at 122,880 interactions (where AIL and Pre-Enc take
-# their expert) Tiger Door seed 4 scored 0.71 (6.0 at 82k) and Frozen Lake seed 3 -4.60 (10.7 at 102k).
+# rate, RL (MDP) left the MDP optimum again after reaching it, and AIL and Pre-Enc take their expert from RL (MDP)
+# (the gridworld results page shows the runs).
 #
 # SB3's PPO does not resolve class names given as strings: get_class_by_name (rl-zoo's own helper, available where
 # rl-zoo evaluates policy_kwargs strings) imports the features extractor class.

@@ -1,8 +1,9 @@
 """Features extractors sized for small, low-resolution images such as the gridworlds' 42×42 views.
 
-SB3's ``NatureCNN`` was designed for 84×84 Atari frames; on a 42×42 image on a CPU its backward pass costs about
-three times that of :class:`SmallCNN` (``benchmarks/throughput.py``), and the trainee's networks are trained on
-every sample three times per iteration (value regression, imitation, and the rollout's forward pass).
+SB3's ``NatureCNN`` was designed for 84×84 Atari frames; on a 42×42 image it spends most of its work on filters
+larger than the cells it has to tell apart, and the trainee's networks see every sample three times per iteration
+(value regression, imitation, and the rollout's forward pass). ``benchmarks/cnn_kernels.py`` and
+``benchmarks/throughput.py`` time both.
 """
 
 from collections.abc import Sequence
