@@ -15,7 +15,8 @@ extras_external = ["minigrid>=3.0"]
 extras_plots = ["matplotlib", "pandas"]
 # python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock
 extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm"]
-extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard"]
+# ruff (lint and format) and mypy run in .ci/run before the tests; ruff's minor version fixes its formatting
+extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard", "ruff>=0.17,<0.18", "mypy>=2.4"]
 
 setup(
     name="sb3-a2d",
@@ -29,7 +30,8 @@ setup(
     # sb3_a2d/zoo_configs is a symlink to the repository's zoo_configs/ (as rl-zoo3 ships hyperparams/): the wheel
     # gets the YAML files themselves
     package_data={"sb3_a2d": ["version.txt", "py.typed", "zoo_configs/*.yml"]},
-    python_requires=">=3.9",
+    # PEP 604 annotations in signatures, and stable-baselines3 2.9 itself
+    python_requires=">=3.10",
     install_requires=[
         "stable-baselines3>=2.9",
         "sb3-contrib>=2.9",

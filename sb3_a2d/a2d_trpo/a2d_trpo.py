@@ -197,7 +197,9 @@ class A2DTRPO(A2DAlgorithm):
         :param ent_coef: The entropy coefficient now
         """
         policy_loss, _ = self.expert_policy_loss(batch, distribution.log_prob(actions))
-        entropy = distribution.entropy().mean()
+        entropies = distribution.entropy()
+        assert entropies is not None  # Categorical and DiagGaussian distributions have one
+        entropy = entropies.mean()
         objective = -policy_loss + ent_coef * entropy
         divergence = None
         if self.expert_divergence_coef > 0:

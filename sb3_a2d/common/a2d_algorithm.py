@@ -162,7 +162,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     #: Arguments this class refuses with a hint, because another class takes them or they were renamed:
     #: name -> the sentence that says what to pass instead
     refused_arguments: ClassVar[dict[str, str]] = {}
-    policy: A2DPolicy
+    # Not an ActorCriticPolicy, as OnPolicyAlgorithm types it: two of them, one per set of keys
+    policy: A2DPolicy  # type: ignore[assignment]
     rollout_buffer: A2DRolloutBuffer
     expert: ActorCriticPolicy
     trainee: ActorCriticPolicy
@@ -217,7 +218,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         if use_sde:
             raise ValueError(f"{type(self).__name__} does not support gSDE (use_sde=True): pass use_sde=False.")
         super().__init__(
-            policy,
+            policy,  # type: ignore[arg-type]
             env,
             learning_rate=learning_rate,
             n_steps=n_steps,
@@ -346,7 +347,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         )
         self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
         # The projection step has its own optimizer: it moves only the parameters of the trainee's actor
-        self.imitation_optimizer = self.trainee.optimizer_class(
+        self.imitation_optimizer = self.trainee.optimizer_class(  # type: ignore[call-arg]
             actor_parameters(self.trainee), lr=self.imitation_learning_rate, **self.trainee.optimizer_kwargs
         )
         if self.use_q:
@@ -415,8 +416,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             with th.no_grad():
                 # Keys that no network reads (e.g. an unused image) are not converted
                 obs_tensor = obs_as_tensor({key: self._last_obs[key] for key in used_keys}, self.device)  # type: ignore[index]
-                actions, step = self._act_under_mixture(obs_tensor)
-            actions = actions.cpu().numpy()
+                action_tensor, step = self._act_under_mixture(obs_tensor)
+            actions = action_tensor.cpu().numpy()
             clipped_actions = actions
             if isinstance(self.action_space, spaces.Box):
                 clipped_actions = np.clip(actions, self.action_space.low, self.action_space.high)
@@ -440,10 +441,10 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                         rewards[idx] += self.gamma * self._mixture_value(terminal_obs)[0].item()
 
             rollout_buffer.add(
-                self._last_obs,  # type: ignore[arg-type]
+                self._last_obs,
                 actions,
                 rewards,
-                self._last_episode_starts,  # type: ignore[arg-type]
+                self._last_episode_starts,
                 step["mixture_value"],
                 step["mixture_log_prob"],
                 expert_log_prob=step["expert_log_prob"],
@@ -455,8 +456,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
 
+        assert isinstance(new_obs, dict)
         with th.no_grad():
-            last_obs = {key: new_obs[key] for key in used_keys}  # type: ignore[index]
+            last_obs = {key: new_obs[key] for key in used_keys}
             last_values = self._mixture_value(obs_as_tensor(last_obs, self.device))
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
         # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used

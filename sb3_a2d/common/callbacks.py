@@ -82,13 +82,13 @@ class A2DEvalCallback(EvalCallback):
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
         if evaluating:
             expert_return, _ = evaluate_policy(
-                _ExpertActor(self.model),  # type: ignore[arg-type]
+                _ExpertActor(self.model),
                 self.eval_env,
                 n_eval_episodes=self.n_eval_episodes,
                 deterministic=self.deterministic,
                 warn=self.warn,
             )
-            self.last_expert_return = float(expert_return)
+            self.last_expert_return = float(np.mean(expert_return))
             self.logger.record("eval/expert_return", self.last_expert_return)
             self._trainee_returns: list[float] = []
         continue_training = super()._on_step()

@@ -89,6 +89,7 @@ class SmallCNNCombinedExtractor(BaseFeaturesExtractor):
         total = 0
         for key, subspace in observation_space.spaces.items():
             if is_image_space(subspace, normalized_image=normalized_image):
+                assert isinstance(subspace, spaces.Box)  # is_image_space checked it
                 extractors[key] = SmallCNN(subspace, cnn_output_dim, patch_size, normalized_image=normalized_image)
                 total += cnn_output_dim
             else:

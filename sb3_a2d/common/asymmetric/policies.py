@@ -194,6 +194,7 @@ class A2DPolicy(BasePolicy):
         shared_kwargs: dict[str, Any],
         own_kwargs: Optional[dict[str, Any]],
     ) -> ActorCriticPolicy:
+        assert isinstance(self.observation_space, spaces.Dict)
         kwargs = {**shared_kwargs, **(own_kwargs or {})}
         for name in ("features_extractor_class", "activation_fn", "optimizer_class"):
             if name in kwargs:
