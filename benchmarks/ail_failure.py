@@ -108,7 +108,9 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
     eval_env = config.make_vec_env(n_envs=16, seed=10_000 + seed, eval_env=True)
 
     def score(predict, deterministic: bool) -> float:
-        return evaluate_returns(predict, eval_env, deterministic, max_episodes=eval_episodes, max_interactions=None).mean
+        return evaluate_returns(
+            predict, eval_env, deterministic, max_episodes=eval_episodes, max_interactions=None
+        ).mean
 
     trainee_return = score(lambda obs, det: model.predict(obs, deterministic=det)[0], False)
     expert_return = score(lambda obs, det: model.predict_expert(obs, deterministic=det)[0], False)

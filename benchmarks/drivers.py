@@ -66,7 +66,9 @@ def main() -> None:
     args = parser.parse_args()
 
     rows = [evaluate(env_id, driver, args.episodes) for env_id in a2d_envs.DRIVING_IDS for driver in DRIVERS]
-    print("| env | driver | return | return (child) | return (no child) | child collisions | routes completed | waypoints |")
+    print(
+        "| env | driver | return | return (child) | return (no child) | child collisions | routes completed | waypoints |"
+    )
     print("|---|---|---|---|---|---|---|---|")
     for row in rows:
         print(

@@ -99,7 +99,9 @@ def main() -> None:
     parser.add_argument("--out", default="benchmarks/results/learning.jsonl")
     args = parser.parse_args()
 
-    done = {(row["env"], row["trainee_key"], row["seed"], row["budget"], settings_key(row)) for row in read_rows(args.out)}
+    done = {
+        (row["env"], row["trainee_key"], row["seed"], row["budget"], settings_key(row)) for row in read_rows(args.out)
+    }
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     extra_key = json.dumps(settings_of(args.algo, args.extra), sort_keys=True)
     todo = [

@@ -34,7 +34,9 @@ def main() -> None:
         profile.enable()
         run(spec)
         profile.disable()
-        print(f"{args.env} {args.method}, {args.budget} interactions: {time.perf_counter() - start:.1f} s under cProfile")
+        print(
+            f"{args.env} {args.method}, {args.budget} interactions: {time.perf_counter() - start:.1f} s under cProfile"
+        )
         pstats.Stats(profile).sort_stats("cumulative").print_stats(args.entries)
     finally:
         shutil.rmtree(out)

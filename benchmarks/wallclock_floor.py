@@ -137,7 +137,9 @@ def flops_per_sample(module: nn.Module, backward: bool) -> float:
         else:
             forward_flops.append(2.0 * layer.in_features * layer.out_features)
 
-    handles = [layer.register_forward_hook(hook) for layer in module.modules() if isinstance(layer, (nn.Conv2d, nn.Linear))]
+    handles = [
+        layer.register_forward_hook(hook) for layer in module.modules() if isinstance(layer, (nn.Conv2d, nn.Linear))
+    ]
     with th.no_grad():
         module(th.zeros(1, *module._observation_space.shape))  # type: ignore[attr-defined]
     for handle in handles:
@@ -180,7 +182,9 @@ def env_seconds(env: str, method: str, budget: int, steps: int = 2048) -> float:
     )
     vec_env = config.make_vec_env(seed=0)
     vec_env.reset()
-    actions = [[vec_env.action_space.sample() for _ in range(vec_env.num_envs)] for _ in range(steps // vec_env.num_envs)]
+    actions = [
+        [vec_env.action_space.sample() for _ in range(vec_env.num_envs)] for _ in range(steps // vec_env.num_envs)
+    ]
     start = time.perf_counter()
     for action in actions:
         vec_env.step(action)
@@ -197,7 +201,9 @@ def main() -> None:
     parser.add_argument("--results", type=Path, default=None, help="a results folder for the measured times")
     args = parser.parse_args()
     if args.iterations < 3:
-        raise SystemExit(f"--iterations {args.iterations}: at least 3, so that the last one sees a full imitation buffer")
+        raise SystemExit(
+            f"--iterations {args.iterations}: at least 3, so that the last one sees a full imitation buffer"
+        )
     if args.budget < args.iterations * 2048:
         raise SystemExit(f"--budget {args.budget} is below the {args.iterations} iterations counted: raise it")
     th.set_num_threads(1)
@@ -205,7 +211,9 @@ def main() -> None:
     counter.install()
     kernels: dict[str, float] = {}
     steps = {method: env_seconds(args.env, method, args.budget) for method in (*IMAGE_METHODS, *VECTOR_METHODS)}
-    print(f"Counted on {args.env}, {args.iterations} iterations per method, extrapolated to {args.budget:,} interactions")
+    print(
+        f"Counted on {args.env}, {args.iterations} iterations per method, extrapolated to {args.budget:,} interactions"
+    )
     print(f"{'method':14s} {'images fwd+bwd / fwd only':>26s} {'extractor':>10s} {'env steps':>10s}   short run")
     with tempfile.TemporaryDirectory() as out:
         settings = dict(eval_freq=10**9, final_eval_episodes=1, expert_budget=2048)
@@ -218,7 +226,9 @@ def main() -> None:
             short_run = time.perf_counter() - start
             counter.counting = False  # from here on, the calls are the timings'
             if counter.interactions_per_iteration != 2048:
-                raise SystemExit(f"{method}'s entry gathers {counter.interactions_per_iteration} per iteration, not 2048")
+                raise SystemExit(
+                    f"{method}'s entry gathers {counter.interactions_per_iteration} per iteration, not 2048"
+                )
             assert counter.module is not None
             module = copy.deepcopy(counter.module).requires_grad_(True)
             cost = {key: milliseconds(module, *key) / 1e3 for key in {key[1:] for key in counter.counts}}

@@ -192,7 +192,9 @@ class _Ego(Vehicle):
             acceleration = min(
                 max(self.SPEED_GAIN * (self.target_speed - self.speed), -ACCELERATION_RANGE), ACCELERATION_RANGE
             )
-            steering = min(max(lane_keeping_steering(self.position[1], self.heading), -self.max_steering), self.max_steering)
+            steering = min(
+                max(lane_keeping_steering(self.position[1], self.heading), -self.max_steering), self.max_steering
+            )
             action = {"acceleration": float(acceleration), "steering": float(steering)}
         super().act(action)
 
@@ -415,13 +417,18 @@ class OccludedPedestrianEnv(AbstractEnv):
         if not 0.0 <= child_probability <= 1.0:
             raise ValueError(f"child_probability must be in [0, 1], got {child_probability!r}")
         if len(child_speed_range) != 2 or not 0.0 < child_speed_range[0] <= child_speed_range[1]:
-            raise ValueError(f"child_speed_range must be (low, high) with 0 < low <= high (m/s), got {child_speed_range!r}")
+            raise ValueError(
+                f"child_speed_range must be (low, high) with 0 < low <= high (m/s), got {child_speed_range!r}"
+            )
         if not trigger_distance > 0.0:
             raise ValueError(f"trigger_distance must be positive (m), got {trigger_distance!r}")
         if not speed_limit > 0.0:
             raise ValueError(f"speed_limit must be positive (m/s), got {speed_limit!r}")
         if not (
-            np.isfinite(collision_penalty) and collision_penalty >= 0 and np.isfinite(offroad_penalty) and offroad_penalty >= 0
+            np.isfinite(collision_penalty)
+            and collision_penalty >= 0
+            and np.isfinite(offroad_penalty)
+            and offroad_penalty >= 0
         ):
             raise ValueError(
                 f"collision_penalty and offroad_penalty must be finite and >= 0 (they are subtracted), "
@@ -541,7 +548,9 @@ class OccludedPedestrianEnv(AbstractEnv):
             raise ValueError(f"options['child'] must be True or False (or absent to draw it), got {forced!r}")
         unknown = [key for key in options if key != "config"]
         if unknown:
-            raise ValueError(f"Unknown reset options {unknown}: the env understands 'child' (and highway-env's 'config')")
+            raise ValueError(
+                f"Unknown reset options {unknown}: the env understands 'child' (and highway-env's 'config')"
+            )
         self._forced_child = None if forced is None else bool(forced)
         return super().reset(seed=seed, options=options or None)
 
@@ -579,7 +588,9 @@ class OccludedPedestrianEnv(AbstractEnv):
     def _check_action(self, action) -> None:
         array = np.asarray(action, dtype=np.float64)
         if array.shape != (2,) or not np.all(np.isfinite(array)):
-            raise ValueError(f"Invalid action {action!r}: expected [acceleration, steering], two finite numbers in [-1, 1]")
+            raise ValueError(
+                f"Invalid action {action!r}: expected [acceleration, steering], two finite numbers in [-1, 1]"
+            )
 
     def _step_reward(self) -> float:
         lane_offset = (self.ego.position[1] - EGO_LANE_Y) / (LANE_WIDTH / 2)
@@ -639,7 +650,9 @@ class OccludedPedestrianEnv(AbstractEnv):
         # forward (up the image) and right of each pixel centre, relative to the ego's centre
         self._forward = (VIEW_AHEAD - (rows + 0.5) * (VIEW_AHEAD + VIEW_BEHIND) / size).ravel()
         self._right = (-VIEW_SIDE + (cols + 0.5) * (2 * VIEW_SIDE) / size).ravel()
-        self._ego_pixels = np.flatnonzero((np.abs(self._forward) <= EGO_LENGTH / 2) & (np.abs(self._right) <= EGO_WIDTH / 2))
+        self._ego_pixels = np.flatnonzero(
+            (np.abs(self._forward) <= EGO_LENGTH / 2) & (np.abs(self._right) <= EGO_WIDTH / 2)
+        )
         self._speedometer_row = (size - 1) * size
         # The ground and the truck never move: they are drawn once, finely, in world coordinates, and each image
         # looks its pixels up in this texture (one gather instead of classifying every pixel at every step)
@@ -666,7 +679,9 @@ class OccludedPedestrianEnv(AbstractEnv):
         colours = self._texture.take(row * _TEXTURE_SHAPE[1] + column, mode="clip")
 
         shadow = self._shadow()
-        if _truck_distance(shadow) <= _VIEW_RADIUS_FROM_EYE:  # else the shadow, which starts at the truck, is out of view
+        if (
+            _truck_distance(shadow) <= _VIEW_RADIUS_FROM_EYE
+        ):  # else the shadow, which starts at the truck, is out of view
             hidden = _in_shadow(shadow, x, y) & (colours != _TRUCK)
             colours[hidden] = _OCCLUDED
         if self.child is not None and self.child_visible():
@@ -963,7 +978,9 @@ class _HandCodedDriver:
         :return: the action(s) and ``state``
         """
         if not isinstance(observation, dict) or "state" not in observation:
-            raise ValueError(f"{type(self).__name__} reads observation['state'], got {type(observation).__name__} without it")
+            raise ValueError(
+                f"{type(self).__name__} reads observation['state'], got {type(observation).__name__} without it"
+            )
         states = np.asarray(observation["state"], dtype=np.float64)
         if states.shape[-1] != len(STATE_FIELDS) or states.ndim not in (1, 2):
             raise ValueError(

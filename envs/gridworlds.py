@@ -111,7 +111,9 @@ class GridWorldEnv(gym.Env):
         if int(max_steps) != max_steps or max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
         if not np.isfinite(image_noise) or image_noise < 0:
-            raise ValueError(f"image_noise must be a non-negative fraction of full scale (e.g. 0.05), got {image_noise!r}")
+            raise ValueError(
+                f"image_noise must be a non-negative fraction of full scale (e.g. 0.05), got {image_noise!r}"
+            )
         check_view_arguments(observation_keys, OBSERVATION_KEYS, render_mode, self.metadata["render_modes"])
         self.max_steps = int(max_steps)
         self.image_noise = float(image_noise)
@@ -236,7 +238,9 @@ class GridWorldEnv(gym.Env):
 
     def _observation(self) -> dict[str, np.ndarray]:
         obs = {}
-        agent = self._agent_one_hot() if ("state" in self.observation_keys or "compact" in self.observation_keys) else None
+        agent = (
+            self._agent_one_hot() if ("state" in self.observation_keys or "compact" in self.observation_keys) else None
+        )
         if "state" in self.observation_keys:
             obs["state"] = np.concatenate([agent, self._layout_vector(revealed=True)])
         if "compact" in self.observation_keys:

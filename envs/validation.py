@@ -11,6 +11,8 @@ def check_view_arguments(
     is ``None`` or one of ``render_modes``."""
     unknown = [key for key in observation_keys if key not in known_keys]
     if unknown or len(observation_keys) == 0:
-        raise ValueError(f"observation_keys must be a non-empty subset of {tuple(known_keys)}, got {tuple(observation_keys)}")
+        raise ValueError(
+            f"observation_keys must be a non-empty subset of {tuple(known_keys)}, got {tuple(observation_keys)}"
+        )
     if render_mode is not None and render_mode not in render_modes:
         raise ValueError(f"render_mode must be one of {list(render_modes)} or None, got {render_mode!r}")

@@ -107,7 +107,9 @@ def test_divergence_on_rollout_is_the_mean_kl():
     # By hand: sum_a p log(p / q) with p the expert's and q the trainee's action probabilities
     p = distribution.distribution.probs.detach().numpy()
     with th.no_grad():
-        q = model.trainee.get_distribution(model.policy.trainee_observation(batch.observations)).distribution.probs.numpy()
+        q = model.trainee.get_distribution(
+            model.policy.trainee_observation(batch.observations)
+        ).distribution.probs.numpy()
     assert divergence.item() == pytest.approx(float(np.mean(np.sum(p * np.log(p / q), axis=1))), rel=1e-4)
     assert divergence.item() > 0.3  # the sharpened expert is far from the near-uniform trainee
     # Differentiable in the expert only
@@ -207,7 +209,13 @@ def test_trpo_trust_region_is_target_kl(target_kl):
     target_kl, and, without the divergence term's shorter step, a sizeable part of it (the line search may shorten
     the step: the two regions tested are 10x apart, so each step is larger than the other region allows)."""
     model = A2DTRPO(
-        "MultiInputPolicy", tiger_door(), beta=0.5, target_kl=target_kl, expert_divergence_coef=0.0, seed=0, **SMALL[A2DTRPO]
+        "MultiInputPolicy",
+        tiger_door(),
+        beta=0.5,
+        target_kl=target_kl,
+        expert_divergence_coef=0.0,
+        seed=0,
+        **SMALL[A2DTRPO],
     )
     sharpen(model.expert)
     fresh_rollout(model)
@@ -330,8 +338,16 @@ def test_learns_a_sparse_unit_reward_like_ppo():
             returns.append(total)
         return float(np.mean(returns))
 
-    ppo = PPO("MultiInputPolicy", make_vec_env(lambda: ViewOnly(SparseCorridorEnv()), n_envs=4, seed=0), n_steps=128, seed=0)
-    a2d = A2D("MultiInputPolicy", make_vec_env(SparseCorridorEnv, n_envs=4, seed=0), trainee_keys=("view",), n_steps=128, seed=0)
+    ppo = PPO(
+        "MultiInputPolicy", make_vec_env(lambda: ViewOnly(SparseCorridorEnv()), n_envs=4, seed=0), n_steps=128, seed=0
+    )
+    a2d = A2D(
+        "MultiInputPolicy",
+        make_vec_env(SparseCorridorEnv, n_envs=4, seed=0),
+        trainee_keys=("view",),
+        n_steps=128,
+        seed=0,
+    )
     ppo_return = mean_return(ppo.learn(4096))
     assert ppo_return > 0.7  # optimal: 1 - 0.9 * 7 / 30 = 0.79
     assert mean_return(a2d.learn(4096)) >= ppo_return - 0.1  # within 10 % of the reward's range
@@ -624,7 +640,9 @@ def test_ail_mode_with_frozen_expert(tmp_path, algo):
     teacher.learn(128)
     teacher.save(tmp_path / "teacher.zip")
     for expert in (teacher.expert, str(tmp_path / "teacher.zip")):
-        model = A2D("MultiInputPolicy", tiger_door(), train_expert=False, expert=expert, imitation_epochs=5, seed=0, **COMPACT)
+        model = A2D(
+            "MultiInputPolicy", tiger_door(), train_expert=False, expert=expert, imitation_epochs=5, seed=0, **COMPACT
+        )
         expert_state = {k: v.clone() for k, v in model.expert.state_dict().items()}
         for key, value in teacher.expert.state_dict().items():
             th.testing.assert_close(value, expert_state[key])
@@ -676,7 +694,9 @@ def test_bad_input():
         A2D("MultiInputPolicy", env, expert_divergence_coef=-1.0, **COMPACT)
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
         A2D("MultiInputPolicy", env, trainee_keys=("compact",), n_steps=64, batch_size=48)
-    other = A2D("MultiInputPolicy", gym.make("a2d_envs/FrozenLake-v0", observation_keys=("state", "compact")), **COMPACT)
+    other = A2D(
+        "MultiInputPolicy", gym.make("a2d_envs/FrozenLake-v0", observation_keys=("state", "compact")), **COMPACT
+    )
     with pytest.raises(ValueError, match="does not match the space of the keys the expert reads"):
         A2D("MultiInputPolicy", env, train_expert=False, expert=other.expert, **COMPACT)
     model = A2D("MultiInputPolicy", env, **COMPACT)
@@ -799,8 +819,12 @@ def test_policy_kwargs_shared_and_per_policy():
         **COMPACT,
     )
     assert model.expert.activation_fn is th.nn.ReLU and model.trainee.activation_fn is th.nn.Tanh
-    assert [layer.out_features for layer in model.expert.mlp_extractor.policy_net if hasattr(layer, "out_features")] == [32]
-    assert [layer.out_features for layer in model.trainee.mlp_extractor.policy_net if hasattr(layer, "out_features")] == [
+    assert [
+        layer.out_features for layer in model.expert.mlp_extractor.policy_net if hasattr(layer, "out_features")
+    ] == [32]
+    assert [
+        layer.out_features for layer in model.trainee.mlp_extractor.policy_net if hasattr(layer, "out_features")
+    ] == [
         16,
         16,
     ]

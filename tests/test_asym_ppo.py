@@ -31,7 +31,9 @@ def test_each_part_reads_only_its_keys():
         logits = model.policy.get_distribution(tensor).distribution.logits
         logits_new_state = model.policy.get_distribution({**tensor, "state": other["state"]}).distribution.logits
         assert th.equal(logits, logits_new_state)
-        assert not th.equal(logits, model.policy.get_distribution({**tensor, "image": other["image"]}).distribution.logits)
+        assert not th.equal(
+            logits, model.policy.get_distribution({**tensor, "image": other["image"]}).distribution.logits
+        )
         assert not th.equal(value, model.policy.predict_values({**tensor, "state": other["state"]}))
     # The features extractors hold exactly their own keys
     assert list(model.policy.pi_features_extractor.extractors) == ["image"]
@@ -74,10 +76,14 @@ def test_save_load_and_deploy_on_actor_keys_only(tmp_path):
 
 
 def test_bad_input():
-    with pytest.raises(ValueError, match=r"The actor reads .*\['depth'\] are missing from the observation space.*actor_keys"):
+    with pytest.raises(
+        ValueError, match=r"The actor reads .*\['depth'\] are missing from the observation space.*actor_keys"
+    ):
         AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("depth",))
     with pytest.raises(ValueError, match="given twice"):
-        AsymmetricPPO("MultiInputPolicy", tiger_door(), actor_keys=("image",), policy_kwargs=dict(actor_keys=("state",)))
+        AsymmetricPPO(
+            "MultiInputPolicy", tiger_door(), actor_keys=("image",), policy_kwargs=dict(actor_keys=("state",))
+        )
     with pytest.raises(ValueError, match="cannot share"):
         AsymmetricPPO("MultiInputPolicy", tiger_door(), policy_kwargs=dict(share_features_extractor=True))
     with pytest.raises(ValueError, match="need a Dict observation space"):

@@ -118,9 +118,9 @@ def test_shrink_reaches_every_budget():
     assert shrink("A2D(p, env, n_steps=2048, batch_size=256)") == "A2D(p, env, n_steps=32, batch_size=32)"
     for example in examples():
         if ".learn(" in example.code:
-            assert all(
-                call.startswith(".learn(1") for call in re.findall(r"\.learn\([^,)]*", shrink(example.code))
-            ), example.name
+            assert all(call.startswith(".learn(1") for call in re.findall(r"\.learn\([^,)]*", shrink(example.code))), (
+                example.name
+            )
 
 
 def test_not_run_blocks_are_few_and_justified():
@@ -278,7 +278,9 @@ def test_runner_commands_name_existing_suites_envs_and_methods():
             wrong.append(f"{where}: unknown suite {option(arguments, '--suite')}")
             continue
         checked += 1
-        wrong += [f"{where}: no env {env} in {family.name}" for env in option(arguments, "--env") if env not in family.envs]
+        wrong += [
+            f"{where}: no env {env} in {family.name}" for env in option(arguments, "--env") if env not in family.envs
+        ]
         for methods in option(arguments, "--methods"):
             try:
                 family.expand_methods(methods)

@@ -96,7 +96,9 @@ def run_episode(env: gym.Env, driver, seed: int, child: bool) -> dict:
 
 def test_import_does_not_load_highway_env():
     # Gridworld users must not pay for highway-env (~1 s, pygame): the driving ids use string entry points
-    code = "import sys, a2d_envs; print('highway_env' in sys.modules, 'pygame' in sys.modules, 'sb3_a2d' in sys.modules)"
+    code = (
+        "import sys, a2d_envs; print('highway_env' in sys.modules, 'pygame' in sys.modules, 'sb3_a2d' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False", "False"]
 

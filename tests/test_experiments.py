@@ -241,7 +241,10 @@ def test_results_recorded_before_a2dtrpo_compare_with_todays_entries():
         recorded = {**today, "algo": "a2d", "hyperparams": {**today["hyperparams"], "expert_update": "trpo"}}
         assert differing_hyperparams(comparable(recorded), comparable(today)) == []
     # The step's arguments under their old names; PPO's early stop, which the TRPO step did not read, is dropped
-    old = {"algo": "a2d", "hyperparams": {"expert_update": "trpo", "trust_region_kl": 0.02, "n_epochs": 5, "target_kl": 0.1}}
+    old = {
+        "algo": "a2d",
+        "hyperparams": {"expert_update": "trpo", "trust_region_kl": 0.02, "n_epochs": 5, "target_kl": 0.1},
+    }
     assert comparable(old) == {"algo": "a2d_trpo", "target_kl": 0.02, "n_critic_updates": 5}
     # The PPO update is A2D's, as before
     assert comparable({"algo": "a2d", "hyperparams": {"expert_update": "ppo", "n_epochs": 5}}) == {
@@ -318,7 +321,9 @@ def test_clone_fits_a_rule():
 
 def test_clone_privileged_driver_and_labelled_states():
     pytest.importorskip("highway_env")
-    policy, accuracy, samples = clone_privileged_driver("a2d_envs/OccludedPedestrianDiscrete-v0", seed=0, episodes=2, epochs=2)
+    policy, accuracy, samples = clone_privileged_driver(
+        "a2d_envs/OccludedPedestrianDiscrete-v0", seed=0, episodes=2, epochs=2
+    )
     assert samples > 20 and 0 <= accuracy <= 1
     env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state",))
     states, labels = collect_labelled_states(env, lambda obs: 0, episodes=2, epsilon=1.0, seed=0)

@@ -223,7 +223,8 @@ def optimal_value(spec: Spec, knows_layout: str, horizon: int = 100) -> float:
     for _ in range(horizon):
         new_value = {
             state: max(
-                sum(p * (r + (value[nxt] if nxt is not None else 0.0)) for p, r, nxt in results) for results in per_action
+                sum(p * (r + (value[nxt] if nxt is not None else 0.0)) for p, r, nxt in results)
+                for results in per_action
             )
             for state, per_action in outcomes.items()
         }

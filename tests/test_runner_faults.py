@@ -270,7 +270,9 @@ def test_result_records_provenance_and_resolved_hyperparameters(finished_run):
         assert provenance["git_commit"] == head.strip() and isinstance(provenance["git_dirty"], bool)
     # What the model was built with, after rl-zoo's conversion, the --set override included
     assert result["algo"] == "ppo"
-    assert result["hyperparams"] == jsonable(resolve("gridworld", "TigerDoor", "rl_compact", [("n_epochs", 2)]).hyperparams)
+    assert result["hyperparams"] == jsonable(
+        resolve("gridworld", "TigerDoor", "rl_compact", [("n_epochs", 2)]).hyperparams
+    )
     assert result["hyperparams"]["n_epochs"] == 2
     assert result["hyperparams"]["learning_rate"] == "SimpleLinearSchedule(initial_value=0.0003)"
     assert result["env_settings"]["n_envs"] == 8
@@ -340,7 +342,18 @@ def test_sigkill_of_the_command_kills_its_workers_and_a_rerun_finishes(tmp_path)
     log = tmp_path / "command.log"
     argv = [sys.executable, "-m", "sb3_a2d.experiments", "run", "--env", "TigerDoor", "--methods", "rl_compact"]
     # Long enough to be training when it is killed
-    argv += ["--seeds", "2", "--workers", "2", "--budget", "409600", "--eval-freq", "2048", "--eval-interactions", "800"]
+    argv += [
+        "--seeds",
+        "2",
+        "--workers",
+        "2",
+        "--budget",
+        "409600",
+        "--eval-freq",
+        "2048",
+        "--eval-interactions",
+        "800",
+    ]
     argv += ["--out", str(out)]
     process = start(argv, log)
     try:
@@ -367,7 +380,7 @@ def test_sigkill_of_the_command_kills_its_workers_and_a_rerun_finishes(tmp_path)
         with storage.locked(out / "TigerDoor" / "rl_compact" / f"seed_{seed}"):
             pass
     assert storage.read_runs(out) == []
-    tiny = [*TINY[:TINY.index("--set")]]
+    tiny = [*TINY[: TINY.index("--set")]]
     main(["run", "--env", "TigerDoor", "--methods", "rl_compact", "--seeds", "2", "--out", str(out), *tiny])
     for seed in (0, 1):
         assert_complete(out / "TigerDoor" / "rl_compact" / f"seed_{seed}")

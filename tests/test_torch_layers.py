@@ -42,7 +42,9 @@ def test_a2d_trainee_uses_the_small_cnn_by_dotted_path():
 
     env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state", "image"))
     path = "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
-    model = A2D("MultiInputPolicy", env, n_steps=64, policy_kwargs=dict(trainee_kwargs=dict(features_extractor_class=path)))
+    model = A2D(
+        "MultiInputPolicy", env, n_steps=64, policy_kwargs=dict(trainee_kwargs=dict(features_extractor_class=path))
+    )
     assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
     assert not isinstance(model.expert.features_extractor, SmallCNNCombinedExtractor)
     obs, _ = env.reset(seed=0)

@@ -507,14 +507,20 @@ def test_state_fn_mismatch_is_named_at_reset(state_fn, message):
     with pytest.raises(ValueError, match=message):
         env.reset(seed=0)
     with pytest.raises(ValueError, match="view_fn returned an array of shape"):
-        PrivilegedObservation(gym.make("CartPole-v1"), cartpole_state, env.state_space,
-                              view_fn=lambda obs: obs, view_space=POSITION_SPACE).reset(seed=0)
+        PrivilegedObservation(
+            gym.make("CartPole-v1"), cartpole_state, env.state_space, view_fn=lambda obs: obs, view_space=POSITION_SPACE
+        ).reset(seed=0)
 
 
 def test_hidden_velocity_rejects_bad_arguments():
     base = gym.make("CartPole-v1")
-    for indices, name in (([], "position_indices"), ([0, 4], r"\[0, 4\)"), ([0, 0], "distinct"),
-                          ([0, 1, 2, 3], "nothing is hidden"), ("x", "position_indices")):
+    for indices, name in (
+        ([], "position_indices"),
+        ([0, 4], r"\[0, 4\)"),
+        ([0, 0], "distinct"),
+        ([0, 1, 2, 3], "nothing is hidden"),
+        ("x", "position_indices"),
+    ):
         with pytest.raises(ValueError, match=name):
             HiddenVelocity(base, indices)
     with pytest.raises(ValueError, match="n_stack"):

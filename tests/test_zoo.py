@@ -58,7 +58,9 @@ def run_module(module: str, *args: str, cwd: Path, timeout: float = 120) -> subp
     result = subprocess.run(
         [sys.executable, "-m", module, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=_env()
     )
-    assert result.returncode == 0, f"{module} {' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    assert result.returncode == 0, (
+        f"{module} {' '.join(args)} failed:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    )
     return result
 
 
@@ -204,13 +206,17 @@ def test_every_env_has_an_entry_for_every_algorithm():
 
 
 def test_normalization_never_touches_images():
-    config = load_zoo_config("a2d_trpo", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs=True, norm_reward=False)"})
+    config = load_zoo_config(
+        "a2d_trpo", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs=True, norm_reward=False)"}
+    )
     env = config.make_vec_env()
     normalizer = env.venv  # VecTransposeImage(VecNormalize(...)), as rl-zoo stacks them
     assert isinstance(normalizer, VecNormalize)
     assert sorted(normalizer.norm_obs_keys) == ["compact", "state"]
     assert env.reset()["image"].dtype == np.uint8
-    config = load_zoo_config("a2d_trpo", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs_keys=['state', 'image'])"})
+    config = load_zoo_config(
+        "a2d_trpo", TIGER_DOOR, hyperparams={"normalize": "dict(norm_obs_keys=['state', 'image'])"}
+    )
     with pytest.raises(ValueError, match=r"image key\(s\) \['image'\]"):
         config.make_vec_env()
 
@@ -329,7 +335,9 @@ def test_train_load_export_resume_enjoy(tmp_path, monkeypatch, capsys):
     n_threads = th.get_num_threads()
     try:
         train(["--algo", "a2d_trpo", *TINY_RUN, "--eval-freq", "-1", "--no-progress", "-i", str(model_path)])
-        resumed = A2DTRPO.load(run_folder.parent / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu")
+        resumed = A2DTRPO.load(
+            run_folder.parent / "a2d_envs-TigerDoor-v0_2" / "a2d_envs-TigerDoor-v0.zip", device="cpu"
+        )
         assert resumed._n_iterations == 4 and resumed.beta == pytest.approx(0.8**4)
         capsys.readouterr()
 
@@ -408,7 +416,18 @@ def test_wheel_ships_the_zoo_configs(tmp_path):
     for name in ("setup.py", "README.md", "LICENSE"):
         shutil.copy(REPO / name, source / name)
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp_path), str(source)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(tmp_path),
+            str(source),
+        ],
         check=True,
         capture_output=True,
     )

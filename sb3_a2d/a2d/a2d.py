@@ -19,7 +19,13 @@ from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 SelfA2D = TypeVar("SelfA2D", bound="A2D")
 
 #: The arguments of the TRPO expert update
-_TRPO_ARGUMENTS = ("n_critic_updates", "cg_max_steps", "cg_damping", "line_search_shrinking_factor", "line_search_max_iter")
+_TRPO_ARGUMENTS = (
+    "n_critic_updates",
+    "cg_max_steps",
+    "cg_damping",
+    "line_search_shrinking_factor",
+    "line_search_max_iter",
+)
 
 
 class A2D(A2DAlgorithm):
@@ -143,7 +149,9 @@ class A2D(A2DAlgorithm):
     def _validate(self) -> None:
         super()._validate()
         if self.batch_size < 2 and self.normalize_advantage:
-            raise ValueError("batch_size must be at least 2 to normalize advantages (or pass normalize_advantage=False).")
+            raise ValueError(
+                "batch_size must be at least 2 to normalize advantages (or pass normalize_advantage=False)."
+            )
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -160,7 +168,9 @@ class A2D(A2DAlgorithm):
         weighted_advantages = self.weighted_advantages(batch)
         ratio = th.exp(log_prob - batch.expert_log_prob)
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
-        surrogate = th.min(weighted_advantages * ratio, weighted_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
+        surrogate = th.min(
+            weighted_advantages * ratio, weighted_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+        )
         return -surrogate.mean(), ratio
 
     def update_expert(self) -> None:

@@ -334,7 +334,12 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
         keys = self.network_keys
         self.policy = self.policy_class(  # type: ignore[assignment]
-            self.observation_space, self.action_space, self.lr_schedule, keys=keys, use_q=self.use_q, **self.policy_kwargs
+            self.observation_space,
+            self.action_space,
+            self.lr_schedule,
+            keys=keys,
+            use_q=self.use_q,
+            **self.policy_kwargs,
         )
         self.policy = self.policy.to(self.device)
         self.expert = self.policy.expert
@@ -371,7 +376,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         if not isinstance(expert, ActorCriticPolicy):
             raise ValueError(f"expert must be an ActorCriticPolicy or the path of a saved model, got {type(expert)}.")
         assert isinstance(self.observation_space, spaces.Dict)
-        if self.expert_reads_trainee_keys and expert.observation_space == sub_space(self.observation_space, self.expert_keys):
+        if self.expert_reads_trainee_keys and expert.observation_space == sub_space(
+            self.observation_space, self.expert_keys
+        ):
             # An expert trained on the privileged keys alone (e.g. RL in the MDP) reads only those
             self.expert_reads_trainee_keys = False
         expected = self.network_keys.space(self.observation_space, "expert")
@@ -383,7 +390,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                 "the keys it was trained on."
             )
         if expert.action_space != self.action_space:
-            raise ValueError(f"The expert's action space {expert.action_space} differs from the env's {self.action_space}.")
+            raise ValueError(
+                f"The expert's action space {expert.action_space} differs from the env's {self.action_space}."
+            )
         return copy.deepcopy(expert).to(self.device)
 
     # ----- step 1: gather under the mixture -----
@@ -462,7 +471,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             last_values = self._mixture_value(obs_as_tensor(last_obs, self.device))
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
         # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used
-        self.imitation_buffer.add({key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()})
+        self.imitation_buffer.add(
+            {key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()}
+        )
 
         callback.update_locals(locals())
         callback.on_rollout_end()
@@ -613,11 +624,15 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         n_samples = buffer.buffer_size * buffer.n_envs
         with th.no_grad():
             obs = {
-                key: th.as_tensor(buffer.observations[key].reshape(n_samples, *buffer.obs_shape[key]), device=self.device)
+                key: th.as_tensor(
+                    buffer.observations[key].reshape(n_samples, *buffer.obs_shape[key]), device=self.device
+                )
                 for key in self.policy.keys["trainee"]
             }
             actions = th.as_tensor(buffer.actions.reshape(n_samples, -1), device=self.device).float()
-            q_values = self.policy.trainee_q(obs, actions if isinstance(self.action_space, spaces.Box) else actions.flatten())
+            q_values = self.policy.trainee_q(
+                obs, actions if isinstance(self.action_space, spaces.Box) else actions.flatten()
+            )
             values = self.trainee.predict_values(obs).flatten()
         buffer.advantages = (q_values - values).cpu().numpy().reshape(buffer.buffer_size, buffer.n_envs)
 
@@ -753,7 +768,9 @@ def _expert_from_file(path: str, device: Union[th.device, str]) -> ActorCriticPo
         policy.load_state_dict(params["policy"])
         return policy.expert
     if issubclass(policy_class, ActorCriticPolicy):
-        policy = policy_class(data["observation_space"], data["action_space"], lambda _: 0.0, **data.get("policy_kwargs", {}))
+        policy = policy_class(
+            data["observation_space"], data["action_space"], lambda _: 0.0, **data.get("policy_kwargs", {})
+        )
         policy.load_state_dict(params["policy"])
         return policy
     raise ValueError(f"The model in {path!r} has a {policy_class}, not an ActorCriticPolicy.")

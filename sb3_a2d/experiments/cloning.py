@@ -77,7 +77,9 @@ def clone_into_policy(
     :return: the policy and its accuracy on the data (share of labels it ranks first; NaN for continuous actions)
     """
     if len(states) == 0 or len(states) != len(labels):
-        raise ValueError(f"clone_into_policy needs as many labels as states, and some: got {len(states)} and {len(labels)}")
+        raise ValueError(
+            f"clone_into_policy needs as many labels as states, and some: got {len(states)} and {len(labels)}"
+        )
     th.manual_seed(seed)
     space = spaces.Dict({key: observation_space[key]})
     policy = MultiInputActorCriticPolicy(space, action_space, lambda _: 1e-3)

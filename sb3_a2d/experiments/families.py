@@ -186,7 +186,9 @@ _DRIVING_METHODS: dict[str, Method] = {
     "ail": Method("AIL (image)", "a2d", ("state", "image"), {"train_expert": False}, expert="privileged_driver"),
     # Not in the paper: A2D whose expert starts from that clone, to separate learning the MDP from adapting to
     # the trainee when the budget is small
-    "a2d_pretrained": Method("A2D (image), expert from the clone", "a2d", ("state", "image"), expert="privileged_driver"),
+    "a2d_pretrained": Method(
+        "A2D (image), expert from the clone", "a2d", ("state", "image"), expert="privileged_driver"
+    ),
     "rl_mdp": Method("RL (MDP, state)", "ppo", ("state",), sees_state=True),
     "rl_image": Method("RL (image)", "ppo", ("image",)),
 }
@@ -244,10 +246,14 @@ EXTERNAL = Family(
     name="external",
     envs={
         "LavaGapS7-View3": EnvConfig("a2d_envs/MiniGrid-LavaGapS7-View3-v0", (0.0, 1.0), requires=_MINIGRID),
-        "LavaCrossingS9N1-View3": EnvConfig("a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0", (0.0, 1.0), requires=_MINIGRID),
+        "LavaCrossingS9N1-View3": EnvConfig(
+            "a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0", (0.0, 1.0), requires=_MINIGRID
+        ),
         "DoorKey-5x5-View3": EnvConfig("a2d_envs/MiniGrid-DoorKey-5x5-View3-v0", (0.0, 1.0), requires=_MINIGRID),
         "LavaGapS7-RGB": EnvConfig("a2d_envs/MiniGrid-LavaGapS7-RGB-v0", (0.0, 1.0), key_map=_RGB, requires=_MINIGRID),
-        "MemoryS7-View3-Stack4": EnvConfig("a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0", (0.0, 1.0), requires=_MINIGRID),
+        "MemoryS7-View3-Stack4": EnvConfig(
+            "a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0", (0.0, 1.0), requires=_MINIGRID
+        ),
         "CartPole-HiddenVelocity": EnvConfig("a2d_envs/CartPole-HiddenVelocity-v0", (0.0, 500.0)),
         "Pendulum-HiddenVelocity": EnvConfig("a2d_envs/Pendulum-HiddenVelocity-v0", (PENDULUM_MIN_RETURN, 0.0)),
     },

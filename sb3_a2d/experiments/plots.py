@@ -124,7 +124,12 @@ def plot_env(env: str, runs: Runs, out: Path) -> Path:
         x, median, low, high = curves(method_runs, "trainee_return")
         stale = " [stale]" if stale_count(method_runs) else ""
         reward_ax.plot(
-            x, median - shift, color=color, marker=".", markersize=3, label=f"{label_of(folder)} ({len(method_runs)}){stale}"
+            x,
+            median - shift,
+            color=color,
+            marker=".",
+            markersize=3,
+            label=f"{label_of(folder)} ({len(method_runs)}){stale}",
         )
         reward_ax.fill_between(x, low - shift, high - shift, color=color, alpha=0.2)
         x, median, low, high = curves(method_runs, "divergence")

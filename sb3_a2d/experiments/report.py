@@ -122,7 +122,11 @@ def curves(runs: list[dict[str, Any]], column: str) -> tuple[np.ndarray, np.ndar
 
 
 def plot_curves(
-    title: str, groups: dict[str, list[dict[str, Any]]], labels: dict[str, str], path: Path, band: Optional[tuple] = None
+    title: str,
+    groups: dict[str, list[dict[str, Any]]],
+    labels: dict[str, str],
+    path: Path,
+    band: Optional[tuple] = None,
 ) -> Path:
     """One figure of the stochastic trainee's return against interactions, per method the median and the band
     between the quartiles over seeds.
@@ -220,8 +224,12 @@ def driving_table(family: Family, env: str, groups: dict[str, list[dict[str, Any
     ]
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run["result"] for run in runs if run["result"] is not None and "driving" in run["result"]]
-        cells = [quartiles([result["driving"][mode][key] for result in finished], 1) for mode, key, _ in DRIVING_COLUMNS]
-        lines.append(f"| {_label(family, folder)} | {len(finished)} | " + " | ".join(cells) + f" | {_stale_cell(runs)} |")
+        cells = [
+            quartiles([result["driving"][mode][key] for result in finished], 1) for mode, key, _ in DRIVING_COLUMNS
+        ]
+        lines.append(
+            f"| {_label(family, folder)} | {len(finished)} | " + " | ".join(cells) + f" | {_stale_cell(runs)} |"
+        )
     return lines + [""]
 
 
@@ -233,7 +241,9 @@ def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, co
     by_env: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for run in runs:
         by_env[run["env"]][run["method_folder"]].append(run)
-    metric = "the stochastic trainee's return" if family.report_metric == "final_trainee_return" else family.report_metric
+    metric = (
+        "the stochastic trainee's return" if family.report_metric == "final_trainee_return" else family.report_metric
+    )
     experts = any(method.needs_expert for method in family.methods.values())
     lines = [
         f"# The {family.name} suite",
@@ -246,7 +256,10 @@ def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, co
     ]
     stale = sum(bool(run.get("stale")) for run in runs)
     if stale:
-        lines += [f"**{stale} run(s) are stale** (other hyperparameters than today's entries; `stale runs` counts them).", ""]
+        lines += [
+            f"**{stale} run(s) are stale** (other hyperparameters than today's entries; `stale runs` counts them).",
+            "",
+        ]
     files = []
     for env in sorted(by_env):
         groups = {folder: list(method_runs) for folder, method_runs in by_env[env].items()}
@@ -263,13 +276,17 @@ def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, co
 
 def report_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_a2d.experiments report", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m sb3_a2d.experiments report",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--suite", default="gridworld", choices=list(FAMILIES))
     parser.add_argument("--results", type=Path, default=None, help="results root (default: results/<suite>)")
     parser.add_argument("--out", type=Path, default=None, help="where the report goes (default: <results>/report)")
     parser.add_argument(
-        "--unfinished", action="store_true", help="also draw runs still in progress (each curve ends with its shortest run)"
+        "--unfinished",
+        action="store_true",
+        help="also draw runs still in progress (each curve ends with its shortest run)",
     )
     parser.add_argument("--allow-stale", action="store_true", help="report stale runs too, marked as such")
     return parser

@@ -297,7 +297,9 @@ def differing_hyperparams(recorded: dict[str, Any], today: dict[str, Any]) -> li
 @functools.lru_cache(maxsize=256)
 def _fingerprint(suite: str, env: str, seed: int, settings: str) -> str:
     record = resolve(suite, env, "rl_mdp").record()
-    text = json.dumps({"suite": suite, "env": env, "seed": seed, "settings": json.loads(settings), **record}, sort_keys=True)
+    text = json.dumps(
+        {"suite": suite, "env": env, "seed": seed, "settings": json.loads(settings), **record}, sort_keys=True
+    )
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -429,7 +431,9 @@ def _relative(path: Path, out: str) -> str:
         return str(path)
 
 
-def build_model(spec: RunSpec, resolved: Resolved, partial: Path) -> tuple[Any, Any, int, dict[str, Any], dict[str, Any]]:
+def build_model(
+    spec: RunSpec, resolved: Resolved, partial: Path
+) -> tuple[Any, Any, int, dict[str, Any], dict[str, Any]]:
     """The run's model on its training env, built with ``{**resolved.hyperparams, **run_arguments}``.
 
     :param spec: The run
@@ -465,7 +469,10 @@ def build_model(spec: RunSpec, resolved: Resolved, partial: Path) -> tuple[Any, 
         policy_kwargs = dict(resolved.hyperparams.get("policy_kwargs") or {})
         policy_kwargs.update(
             features_extractor_class="sb3_a2d.experiments.pre_enc.PretrainedStateEncoder",
-            features_extractor_kwargs={"encoder_path": str(pretrained), "state_dim": env.observation_space["state"].shape[0]},
+            features_extractor_kwargs={
+                "encoder_path": str(pretrained),
+                "state_dim": env.observation_space["state"].shape[0],
+            },
             critic_features_extractor_class="stable_baselines3.common.torch_layers.CombinedExtractor",
             critic_features_extractor_kwargs={},
         )
@@ -476,7 +483,11 @@ def build_model(spec: RunSpec, resolved: Resolved, partial: Path) -> tuple[Any, 
 
         start = time.perf_counter()
         expert, accuracy, samples = clone_privileged_driver(config.env_id, spec.seed)
-        extra["expert_clone"] = {"accuracy": accuracy, "samples": samples, "seconds": round(time.perf_counter() - start, 1)}
+        extra["expert_clone"] = {
+            "accuracy": accuracy,
+            "samples": samples,
+            "seconds": round(time.perf_counter() - start, 1),
+        }
         scores = evaluate_driving(
             lambda obs, det: expert.predict(obs, deterministic=det)[0],
             config.env_id,
@@ -561,7 +572,11 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
     }
     if isinstance(model, A2DAlgorithm):
         scores["expert"] = evaluate_driving(
-            lambda obs, det: model.predict_expert(obs, deterministic=det)[0], env_id, keys, spec.final_eval_episodes, True
+            lambda obs, det: model.predict_expert(obs, deterministic=det)[0],
+            env_id,
+            keys,
+            spec.final_eval_episodes,
+            True,
         )
         row.update(expert_return=scores["expert"]["return"], divergence=float(model.divergence), beta=float(model.beta))
     return row, {"driving": scores}
@@ -753,7 +768,9 @@ def run_all(specs: list[RunSpec], workers: int = 1, backend: Optional[Backend] =
 
     def live(folder: Path) -> bool:
         """Whether this command still has a task for the run of ``folder``."""
-        return any(task.spec.folder == folder for task in waiting) or any(task.spec.folder == folder for _, task in pending)
+        return any(task.spec.folder == folder for task in waiting) or any(
+            task.spec.folder == folder for _, task in pending
+        )
 
     def found_finished(task: _Task) -> None:
         bar.update(task.spec.budget or 0)
@@ -783,7 +800,9 @@ def run_all(specs: list[RunSpec], workers: int = 1, backend: Optional[Backend] =
                 if spec.needs_expert and not expert_ready(spec):
                     if not live(spec.expert_spec().folder):
                         waiting.remove(task)
-                        failures.append(f"{spec.folder}: no RL (MDP) expert with this run's settings at {spec.expert_folder}")
+                        failures.append(
+                            f"{spec.folder}: no RL (MDP) expert with this run's settings at {spec.expert_folder}"
+                        )
                     continue
                 waiting.remove(task)
                 pending.append((backend.submit(execute, spec, task.expert_only), task))
@@ -856,7 +875,9 @@ def constructor_arguments(algo: type) -> set[str]:
     return names - {"self"}
 
 
-def check_overrides(suite: str, overrides: tuple[tuple[str, Any], ...], methods: Sequence[str], envs: Sequence[str]) -> None:
+def check_overrides(
+    suite: str, overrides: tuple[tuple[str, Any], ...], methods: Sequence[str], envs: Sequence[str]
+) -> None:
     """Fail before any run starts if a ``--set`` key is not an argument of some method's algorithm (rl-zoo's own
     entry keys, such as ``n_envs`` or ``normalize``, are taken by every method)."""
     if not overrides:
@@ -907,7 +928,9 @@ def _bounded_int(minimum: int, fix: str) -> Any:
 def run_parser() -> argparse.ArgumentParser:
     """The ``run`` command's arguments (defaults of ``None`` are the family's)."""
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_a2d.experiments run", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="python -m sb3_a2d.experiments run",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--suite", default="gridworld", choices=list(FAMILIES), help="the env family")
     parser.add_argument("--env", nargs="+", default=None, help="short env names of the suite (default: all of them)")
@@ -996,7 +1019,9 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
         eval_freq=args.eval_freq if args.eval_freq is not None else family.eval_freq,
         eval_interactions=args.eval_interactions if args.eval_interactions is not None else family.eval_interactions,
         eval_episodes=args.eval_episodes if args.eval_episodes is not None else family.eval_episodes,
-        final_eval_episodes=args.final_eval_episodes if args.final_eval_episodes is not None else family.final_eval_episodes,
+        final_eval_episodes=args.final_eval_episodes
+        if args.final_eval_episodes is not None
+        else family.final_eval_episodes,
         expert_budget=expert_budget,
         pretrain_samples=args.pretrain_samples,
         pretrain_epochs=args.pretrain_epochs,

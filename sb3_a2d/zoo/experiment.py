@@ -90,7 +90,9 @@ class A2DExperimentManager(ExperimentManager):
             image_keys = [key for key, space in env.observation_space.spaces.items() if is_image_space(space)]
             norm_obs_keys = self.normalize_kwargs.get("norm_obs_keys")
             if norm_obs_keys is None:
-                self.normalize_kwargs["norm_obs_keys"] = [key for key in env.observation_space.spaces if key not in image_keys]
+                self.normalize_kwargs["norm_obs_keys"] = [
+                    key for key in env.observation_space.spaces if key not in image_keys
+                ]
             elif any(key in image_keys for key in norm_obs_keys):
                 raise ValueError(
                     f"normalize names the image key(s) {[key for key in norm_obs_keys if key in image_keys]} in "
@@ -113,7 +115,9 @@ class A2DExperimentManager(ExperimentManager):
         """
         eval_env = self.create_envs(self.n_eval_envs, eval_env=True)
         try:
-            actors: dict[str, Any] = {"trainee": model, "expert": _ExpertActor(model)} if self.is_a2d else {"policy": model}
+            actors: dict[str, Any] = (
+                {"trainee": model, "expert": _ExpertActor(model)} if self.is_a2d else {"policy": model}
+            )
             returns = {}
             for name, actor in actors.items():
                 mean, std = evaluate_policy(

@@ -42,7 +42,9 @@ def import_algorithm(class_path: str) -> type[BaseAlgorithm]:
     module_name, _, class_name = class_path.rpartition(".")
     algorithm = getattr(importlib.import_module(module_name), class_name)
     if not (isinstance(algorithm, type) and issubclass(algorithm, BaseAlgorithm)):
-        raise TypeError(f"{class_path} is {algorithm!r}, not a Stable-Baselines3 algorithm class (BaseAlgorithm subclass).")
+        raise TypeError(
+            f"{class_path} is {algorithm!r}, not a Stable-Baselines3 algorithm class (BaseAlgorithm subclass)."
+        )
     return algorithm
 
 

@@ -40,7 +40,9 @@ class A2DRolloutBuffer(DictRolloutBuffer):
 
     _extra_fields = ("expert_log_probs", "trainee_log_probs", "expert_values", "trainee_values")
 
-    def __init__(self, buffer_size: int, observation_space: spaces.Dict, action_space: spaces.Space, *args: Any, **kwargs: Any):
+    def __init__(
+        self, buffer_size: int, observation_space: spaces.Dict, action_space: spaces.Space, *args: Any, **kwargs: Any
+    ):
         # Read by reset(), which the parent's __init__ calls
         self.n_distribution_params = distribution_params_dim(action_space)
         super().__init__(buffer_size, observation_space, action_space, *args, **kwargs)

@@ -49,7 +49,9 @@ class AsymmetricKeys(Mapping[str, tuple[str, ...]]):
 
     def __init__(self, **readers: Sequence[str]) -> None:
         if not readers:
-            raise ValueError("AsymmetricKeys needs at least one network and its keys, e.g. AsymmetricKeys(trainee=['image']).")
+            raise ValueError(
+                "AsymmetricKeys needs at least one network and its keys, e.g. AsymmetricKeys(trainee=['image'])."
+            )
         for reader, keys in readers.items():
             if isinstance(keys, str):
                 raise ValueError(f"The {reader}'s keys must be a sequence of key names, got the string {keys!r}.")

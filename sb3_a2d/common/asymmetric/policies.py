@@ -75,7 +75,9 @@ def distribution_from_params(policy: ActorCriticPolicy, params: th.Tensor) -> Di
     if isinstance(distribution, DiagGaussianDistribution):
         mean, log_std = th.chunk(params, 2, dim=1)
         return distribution.proba_distribution(mean, log_std)
-    raise ValueError(f"Only Categorical and DiagGaussian distributions are rebuilt from parameters, got {distribution}.")
+    raise ValueError(
+        f"Only Categorical and DiagGaussian distributions are rebuilt from parameters, got {distribution}."
+    )
 
 
 class TraineeQNetwork(nn.Module):
@@ -268,7 +270,9 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         **kwargs: Any,
     ) -> None:
         if kwargs.pop("share_features_extractor", False):
-            raise ValueError("An asymmetric actor-critic cannot share its features extractor: its parts read different keys.")
+            raise ValueError(
+                "An asymmetric actor-critic cannot share its features extractor: its parts read different keys."
+            )
         keys = AsymmetricKeys(actor=actor_keys, critic=critic_keys)
         keys.check(observation_space, fix="Set actor_keys and critic_keys to keys of the env's observation.")
         # Read by _build, which the parent's __init__ calls (plain attributes may be set before nn.Module.__init__)
@@ -301,7 +305,9 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         self.mlp_extractor = MlpExtractor(
             self.pi_features_extractor.features_dim, self.net_arch, self.activation_fn, device=self.device
         )
-        critic = MlpExtractor(self.vf_features_extractor.features_dim, self.net_arch, self.activation_fn, device=self.device)
+        critic = MlpExtractor(
+            self.vf_features_extractor.features_dim, self.net_arch, self.activation_fn, device=self.device
+        )
         self.mlp_extractor.value_net = critic.value_net
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
