@@ -83,10 +83,10 @@ def clone_mdp_expert(
 
 
 def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int) -> dict:
-    import a2d_envs  # noqa: F401
     import rl_zoo3
     import torch as th
 
+    import a2d_envs  # noqa: F401
     from sb3_a2d.experiments.evaluation import evaluate_returns
     from sb3_a2d.zoo import load_zoo_config
 

@@ -17,9 +17,10 @@ import argparse
 import json
 import os
 
-import a2d_envs
 import gymnasium as gym
 import numpy as np
+
+import a2d_envs
 from a2d_envs.driving import CarelessDriver, CautiousDriver, PrivilegedDriver
 
 DRIVERS = (PrivilegedDriver, CautiousDriver, CarelessDriver)
@@ -67,7 +68,8 @@ def main() -> None:
 
     rows = [evaluate(env_id, driver, args.episodes) for env_id in a2d_envs.DRIVING_IDS for driver in DRIVERS]
     print(
-        "| env | driver | return | return (child) | return (no child) | child collisions | routes completed | waypoints |"
+        "| env | driver | return | return (child) | return (no child) | child collisions | routes completed "
+        "| waypoints |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for row in rows:

@@ -16,12 +16,11 @@ starts from that clone), ``rl_mdp`` and ``rl_image``. The rows of the former JSO
 
 import sys
 from collections.abc import Sequence
-from typing import Optional
 
 from sb3_a2d.experiments.cli import main as experiments
 
 
-def main(argv: Optional[Sequence[str]] = None) -> None:
+def main(argv: Sequence[str] | None = None) -> None:
     """Forward to ``python -m sb3_a2d.experiments run|report --suite driving``."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if "--summary" in argv:

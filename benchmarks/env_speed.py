@@ -16,10 +16,11 @@ To benchmark another environment, add a ``(name, factory)`` entry to ``ENTRIES``
 
 import argparse
 import time
-from typing import Callable
+from collections.abc import Callable
+
+import gymnasium as gym
 
 import a2d_envs
-import gymnasium as gym
 
 #: Name of the entry the others are compared with
 REFERENCE = "MiniGrid-Empty-8x8-v0"

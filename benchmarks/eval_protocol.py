@@ -38,7 +38,7 @@ def main() -> None:
                 raise SystemExit(f"No expert at {path}: run the harness's rl_mdp runs first (see this script's help)")
             expert = PPO.load(path, device="cpu")
 
-            def predict(observation: dict, deterministic: bool) -> np.ndarray:
+            def predict(observation: dict, deterministic: bool, expert: PPO = expert) -> np.ndarray:
                 return expert.predict(observation, deterministic=deterministic)[0]
 
             env = config.make_vec_env(n_envs=16, seed=10_000 + seed, eval_env=True)

@@ -2,7 +2,8 @@
 
 import json
 import os
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 
 def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, record: Callable[[dict], Any]) -> None:

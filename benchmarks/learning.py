@@ -46,11 +46,11 @@ def settings_key(row: dict) -> str:
 def run_one(
     env_name: str, trainee_key: str, seed: int, budget: int, eval_episodes: int, algo: str, extra: dict
 ) -> dict:
-    import a2d_envs  # noqa: F401
     import torch as th
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.evaluation import evaluate_policy
 
+    import a2d_envs  # noqa: F401
     import sb3_a2d
 
     th.set_num_threads(1)

@@ -2,7 +2,8 @@
 
 Run two side by side to see them as ``--workers 2`` runs them (each run uses one torch thread):
 
-    python benchmarks/profile_run.py TigerDoor a2d_image 20480 & python benchmarks/profile_run.py TigerDoor rl_image 20480
+    python benchmarks/profile_run.py TigerDoor a2d_image 20480 &
+    python benchmarks/profile_run.py TigerDoor rl_image 20480
 """
 
 import argparse

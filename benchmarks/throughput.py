@@ -9,12 +9,12 @@ view), A2D additionally runs its expert (an MLP on ``state``), the trainee's val
 import argparse
 import time
 
-import a2d_envs  # noqa: F401
 import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.torch_layers import CombinedExtractor
 
+import a2d_envs  # noqa: F401
 from sb3_a2d import A2D, A2DTRPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 

@@ -24,7 +24,7 @@ import tempfile
 import time
 from collections import Counter, defaultdict
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import torch as th
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
@@ -49,7 +49,7 @@ class CallCounter:
         self.iteration = -1
         self.counting = True
         self.interactions_per_iteration = 0
-        self.module: Optional[SmallCNN] = None
+        self.module: SmallCNN | None = None
 
     def reset(self) -> None:
         self.counts.clear()
@@ -238,14 +238,16 @@ def main() -> None:
             trained = sum(n * batch for (batch, backward), n in calls.items() if backward)
             inferred = sum(n * batch for (batch, backward), n in calls.items() if not backward)
             print(
-                f"{METHODS[method].label:14s} {trained / 1e6:10.2f} M / {inferred / 1e6:5.2f} M {kernels[method]:8.0f} s "
+                f"{METHODS[method].label:14s} {trained / 1e6:10.2f} M / {inferred / 1e6:5.2f} M "
+                f"{kernels[method]:8.0f} s "
                 f"{steps[method]:8.0f} s   {short_run:5.1f} s, {short_kernels / short_run:.0%} "
                 "of it in the extractor"
             )
     # Both gridworlds use the same entries and render images alike: twice the one env's counts
     floor = 2 * (sum(kernels.values()) + sum(steps.values())) / 60
     print(
-        f"\nBoth gridworlds, the main figure's 7 methods: {2 * sum(kernels.values()) / 60:.1f} min of extractor kernels "
+        f"\nBoth gridworlds, the main figure's 7 methods: {2 * sum(kernels.values()) / 60:.1f} min of extractor "
+        "kernels "
         f"+ {2 * sum(steps.values()) / 60:.1f} min of env steps (training only) = {floor:.1f} min of process, "
         f"{floor / 2:.1f} min on 2 cores at best, against a target of {TARGET_MINUTES:.0f} min"
     )
@@ -272,7 +274,8 @@ def main() -> None:
         if by_method[method]:
             mean = sum(by_method[method]) / len(by_method[method])
             print(
-                f"  {METHODS[method].label:14s} {mean:6.0f} s, {mean / steps[method]:.1f}x its env steps ({steps[method]:.0f} s)"
+                f"  {METHODS[method].label:14s} {mean:6.0f} s, {mean / steps[method]:.1f}x its env steps "
+                f"({steps[method]:.0f} s)"
             )
     listed = ", ".join(f"{seed.removeprefix('seed_')}: {minutes:.1f}" for seed, minutes in sorted(by_seed.items()))
     print(f"Process time per seed (min): {listed}; on 2 cores at best half of each")

@@ -14,6 +14,8 @@ classic-control tasks with hidden velocities, registered as ``EXTERNAL_IDS``; Mi
 MiniGrid id is made.
 """
 
+from gymnasium.envs.registration import register
+
 from a2d_envs.external import EXTERNAL_IDS
 from a2d_envs.gridworlds import (
     FrozenLakeEnv,
@@ -25,7 +27,6 @@ from a2d_envs.gridworlds import (
     TigerDoorMemoryEnv,
 )
 from a2d_envs.wrappers import HiddenVelocity, MiniGridPrivileged, PrivilegedObservation
-from gymnasium.envs.registration import register
 
 GRIDWORLD_IDS = {
     "a2d_envs/FrozenLake-v0": "a2d_envs.gridworlds:FrozenLakeEnv",

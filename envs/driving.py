@@ -47,10 +47,10 @@ Hand-coded drivers (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver``
 """
 
 import math
-from typing import Any, ClassVar, Optional, Sequence, Union
+from collections.abc import Sequence
+from typing import Any, ClassVar
 
 import numpy as np
-from a2d_envs.validation import check_view_arguments
 from gymnasium import spaces
 from highway_env.envs.common.abstract import AbstractEnv
 from highway_env.envs.common.action import ActionType
@@ -59,6 +59,8 @@ from highway_env.road.lane import LineType, StraightLane
 from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Obstacle
+
+from a2d_envs.validation import check_view_arguments
 
 OBSERVATION_KEYS = ("state", "image")
 
@@ -156,7 +158,7 @@ SPEED_TOLERANCE = 0.4  # width of the speed reward, as a fraction of the speed l
 MAX_SPEED_FACTOR = 1.5  # the ego's top speed, as a multiple of the speed limit
 
 
-def lane_keeping_steering(y: Union[float, np.ndarray], heading: Union[float, np.ndarray]) -> Union[float, np.ndarray]:
+def lane_keeping_steering(y: float | np.ndarray, heading: float | np.ndarray) -> float | np.ndarray:
     """Steering angle (rad) of a proportional controller that brings the ego back to the middle of its lane.
 
     Linearised, the lateral dynamics at speed ``v`` are ``y'' = v**2 / 5 * steering``; these gains give a damped
@@ -183,10 +185,10 @@ class _Ego(Vehicle):
         super().__init__(road, position, heading=0.0, speed=speed)
         self.MAX_SPEED = max_speed
         self.MIN_SPEED = 0.0
-        self.target_speed: Optional[float] = None
+        self.target_speed: float | None = None
         self.max_steering = np.pi / 4
 
-    def act(self, action: Optional[dict] = None) -> None:
+    def act(self, action: dict | None = None) -> None:
         if self.target_speed is not None:
             # min/max of floats: np.clip costs ~15 us a call, at every simulation step
             acceleration = min(
@@ -245,7 +247,7 @@ class _Child(Vehicle):
         self.color = CHILD
         self.check_collisions = False  # the ego checks its collisions with the child
 
-    def act(self, action: Optional[dict] = None) -> None:
+    def act(self, action: dict | None = None) -> None:
         pass  # its behaviour is in step(), which runs after the ego has moved
 
     def step(self, dt: float) -> None:
@@ -412,7 +414,7 @@ class OccludedPedestrianEnv(AbstractEnv):
         max_steering: float = 0.25,
         image_size: int = 48,
         observation_keys: Sequence[str] = OBSERVATION_KEYS,
-        render_mode: Optional[str] = None,
+        render_mode: str | None = None,
     ) -> None:
         if not 0.0 <= child_probability <= 1.0:
             raise ValueError(f"child_probability must be in [0, 1], got {child_probability!r}")
@@ -461,10 +463,10 @@ class OccludedPedestrianEnv(AbstractEnv):
         self.dict_observation_space = spaces.Dict({key: all_spaces[key] for key in self.observation_keys})
         self._prepare_image()
 
-        self.ego: Optional[_Ego] = None
-        self.truck: Optional[_Truck] = None
-        self.child: Optional[_Child] = None
-        self._forced_child: Optional[bool] = None
+        self.ego: _Ego | None = None
+        self.truck: _Truck | None = None
+        self.child: _Child | None = None
+        self._forced_child: bool | None = None
         self.child_present = False
         self.waypoints_passed = 0
         self.waypoints_collected = 0
@@ -540,7 +542,7 @@ class OccludedPedestrianEnv(AbstractEnv):
 
     # ----- gymnasium API -----
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict[str, Any]] = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode. ``options={"child": True}`` (or ``False``) forces the child's presence."""
         options = dict(options or {})
         forced = options.pop("child", None)
@@ -607,7 +609,7 @@ class OccludedPedestrianEnv(AbstractEnv):
             "is_success": False,
         }
 
-    def render(self) -> Optional[np.ndarray]:
+    def render(self) -> np.ndarray | None:
         frame = super().render()
         if self.viewer is not None and not self.viewer.enabled:
             # highway-env's viewer disables itself under SDL_VIDEODRIVER=dummy and then returns black frames
@@ -906,7 +908,7 @@ class _HandCodedDriver:
         if "state" not in self.observation_keys:
             raise ValueError(f"{type(self).__name__} reads obs['state']: make the env with 'state' in observation_keys")
         try:
-            self.target_speeds: Optional[tuple[float, ...]] = tuple(_env_parameter(env, "target_speeds"))
+            self.target_speeds: tuple[float, ...] | None = tuple(_env_parameter(env, "target_speeds"))
         except AttributeError:
             self.target_speeds = None  # continuous actions
         # The child is in the ego's path while |y_child - y_ego| < (ego width + child size) / 2 and has left it
@@ -944,10 +946,10 @@ class _HandCodedDriver:
             return self.slow_speed
         return min(self.speed_limit, math.sqrt(self.slow_speed**2 + 2 * self.PLANNED_DECELERATION * to_slow_zone))
 
-    def _action(self, state: np.ndarray) -> Union[np.ndarray, int]:
+    def _action(self, state: np.ndarray) -> np.ndarray | int:
         return self._speed_action(state, self._planned_speed(state))
 
-    def _speed_action(self, state: np.ndarray, speed: float) -> Union[np.ndarray, int]:
+    def _speed_action(self, state: np.ndarray, speed: float) -> np.ndarray | int:
         """The action that drives towards ``speed`` (m/s) and keeps the lane."""
         if self.target_speeds is not None:
             # The fastest target not above the plan (the slowest target if all are)
@@ -965,10 +967,10 @@ class _HandCodedDriver:
     def predict(
         self,
         observation: dict[str, np.ndarray],
-        state: Optional[tuple[np.ndarray, ...]] = None,
-        episode_start: Optional[np.ndarray] = None,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
         deterministic: bool = True,
-    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """SB3's ``predict``: the action for one observation or a batch (a ``VecEnv``'s).
 
         :param observation: the env's ``Dict`` observation; only ``"state"`` is read
@@ -984,7 +986,8 @@ class _HandCodedDriver:
         states = np.asarray(observation["state"], dtype=np.float64)
         if states.shape[-1] != len(STATE_FIELDS) or states.ndim not in (1, 2):
             raise ValueError(
-                f"observation['state'] must have shape ({len(STATE_FIELDS)},) or (n_envs, {len(STATE_FIELDS)}), got {states.shape}"
+                f"observation['state'] must have shape ({len(STATE_FIELDS)},) or (n_envs, {len(STATE_FIELDS)}), "
+                f"got {states.shape}"
             )
         actions = [self._action(row) for row in np.atleast_2d(states)]
         dtype = np.int64 if self.target_speeds is not None else np.float32
@@ -1072,10 +1075,10 @@ class ReactiveDriver(_HandCodedDriver):
     def predict(
         self,
         observation: dict[str, np.ndarray],
-        state: Optional[tuple[np.ndarray, ...]] = None,
-        episode_start: Optional[np.ndarray] = None,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
         deterministic: bool = True,
-    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """SB3's ``predict``, with the driver's memory in ``state`` as for SB3's recurrent policies.
 
         :param observation: the env's ``Dict`` observation (one or a batch): ``"image"`` for the child,

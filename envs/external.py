@@ -12,10 +12,11 @@ is set, ``gym.make(id, max_episode_steps=...)`` overrides the limit as for any i
 """
 
 from collections.abc import Sequence
-from typing import Any, Optional
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
 from a2d_envs.wrappers import (
     DOOR_KEY_ACTIONS,
     NAVIGATION_ACTIONS,
@@ -35,9 +36,9 @@ def make_minigrid(
     agent_view_size: int = 3,
     view: str = "symbolic",
     tile_size: int = RGB_TILE_SIZE,
-    actions: Optional[Sequence[int]] = None,
+    actions: Sequence[int] | None = None,
     n_stack: int = 1,
-    observation_keys: Optional[Sequence[str]] = None,
+    observation_keys: Sequence[str] | None = None,
     **env_kwargs: Any,
 ) -> MiniGridPrivileged:
     """Make a MiniGrid env and wrap it in :class:`~a2d_envs.wrappers.MiniGridPrivileged`.
@@ -73,7 +74,7 @@ def make_hidden_velocity(
     env_id: str,
     position_indices: Sequence[int],
     n_stack: int = 4,
-    observation_keys: Optional[Sequence[str]] = None,
+    observation_keys: Sequence[str] | None = None,
     **env_kwargs: Any,
 ) -> HiddenVelocity:
     """Make a vector-observation env and wrap it in :class:`~a2d_envs.wrappers.HiddenVelocity`.
@@ -95,7 +96,7 @@ _MINIGRID = "a2d_envs.external:make_minigrid"
 _HIDDEN_VELOCITY = "a2d_envs.external:make_hidden_velocity"
 
 #: Registered id -> ``(entry point, kwargs, max_episode_steps)``; ``None`` leaves truncation to the env
-EXTERNAL_IDS: dict[str, tuple[str, dict[str, Any], Optional[int]]] = {
+EXTERNAL_IDS: dict[str, tuple[str, dict[str, Any], int | None]] = {
     "a2d_envs/MiniGrid-LavaGapS7-View3-v0": (
         _MINIGRID,
         {"env_id": "MiniGrid-LavaGapS7-v0", "agent_view_size": 3, "actions": NAVIGATION_ACTIONS},

@@ -19,13 +19,15 @@ place. Every step costs -2; entering the goal adds +20 and entering the hazard a
 Episodes are truncated after ``max_steps`` steps.
 """
 
+from collections.abc import Sequence
 from statistics import NormalDist
-from typing import Any, ClassVar, Optional, Sequence
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-from a2d_envs.validation import check_view_arguments
 from gymnasium import spaces
+
+from a2d_envs.validation import check_view_arguments
 
 Cell = tuple[int, int]
 
@@ -99,14 +101,14 @@ class GridWorldEnv(gym.Env):
     #: Layout rows, ``#`` for walls; set by subclasses
     layout: ClassVar[Sequence[str]] = ()
     start: ClassVar[Cell] = (1, 1)
-    button: ClassVar[Optional[Cell]] = None
+    button: ClassVar[Cell | None] = None
 
     def __init__(
         self,
         max_steps: int = 100,
         image_noise: float = 0.05,
         observation_keys: Sequence[str] = OBSERVATION_KEYS,
-        render_mode: Optional[str] = None,
+        render_mode: str | None = None,
     ) -> None:
         if int(max_steps) != max_steps or max_steps < 1:
             raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
@@ -178,7 +180,7 @@ class GridWorldEnv(gym.Env):
 
     # ----- gymnasium API -----
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict[str, Any]] = None):
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self.agent = self.start
         self.pressed = False
@@ -212,7 +214,7 @@ class GridWorldEnv(gym.Env):
             info["is_success"] = self.agent in self.goal_cells
         return self._observation(), reward, terminated, truncated, info
 
-    def render(self) -> Optional[np.ndarray]:
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
         cells = {cell: GOAL for cell in self.goal_cells}
@@ -343,7 +345,7 @@ class _TigerDoorBase(GridWorldEnv):
     """
 
     doors: ClassVar[tuple[tuple[Cell, ...], tuple[Cell, ...]]] = ((), ())
-    button: ClassVar[Optional[Cell]] = None
+    button: ClassVar[Cell | None] = None
 
     def _layout_size(self) -> int:
         return 5

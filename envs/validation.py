@@ -1,11 +1,10 @@
 """Argument checks shared by the environments: a clear error that names the problem and the fix."""
 
 from collections.abc import Sequence
-from typing import Optional
 
 
 def check_view_arguments(
-    observation_keys: Sequence[str], known_keys: Sequence[str], render_mode: Optional[str], render_modes: Sequence[str]
+    observation_keys: Sequence[str], known_keys: Sequence[str], render_mode: str | None, render_modes: Sequence[str]
 ) -> None:
     """Raise ``ValueError`` unless ``observation_keys`` is a non-empty subset of ``known_keys`` and ``render_mode``
     is ``None`` or one of ``render_modes``."""

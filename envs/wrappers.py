@@ -22,8 +22,8 @@ This module imports Gymnasium and NumPy only; MiniGrid is imported when a :class
 """
 
 from collections import deque
-from collections.abc import Sequence
-from typing import Any, Callable, Optional, SupportsFloat
+from collections.abc import Callable, Sequence
+from typing import Any, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -96,7 +96,7 @@ def _check_in_space(value: Any, space: spaces.Space, source: str, space_name: st
     raise ValueError(f"{prefix}: fix {source} or {space_name}")
 
 
-def _check_observation_keys(observation_keys: Optional[Sequence[str]], known_keys: Sequence[str]) -> tuple[str, ...]:
+def _check_observation_keys(observation_keys: Sequence[str] | None, known_keys: Sequence[str]) -> tuple[str, ...]:
     """Validate ``observation_keys`` against the keys a wrapper can return; ``None`` selects them all.
 
     :param observation_keys: the keys asked for
@@ -176,7 +176,7 @@ class _PrivilegedDictWrapper(gym.Wrapper):
         view_space: spaces.Space,
         state_key: str,
         view_key: str,
-        observation_keys: Optional[Sequence[str]],
+        observation_keys: Sequence[str] | None,
         n_stack: int,
         state_source: str,
         view_source: str,
@@ -218,7 +218,7 @@ class _PrivilegedDictWrapper(gym.Wrapper):
 
     # ----- gymnasium API -----
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict[str, Any]] = None) -> tuple[dict, dict]:
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
         """Reset the wrapped env and fill the view stack with copies of the first view.
 
         The state and the view are checked against their spaces at every reset, so that a ``state_fn`` or
@@ -289,9 +289,9 @@ class PrivilegedObservation(_PrivilegedDictWrapper):
         state_space: spaces.Space,
         view_key: str = "view",
         state_key: str = "state",
-        view_fn: Optional[Callable[[Any], Any]] = None,
-        view_space: Optional[spaces.Space] = None,
-        observation_keys: Optional[Sequence[str]] = None,
+        view_fn: Callable[[Any], Any] | None = None,
+        view_space: spaces.Space | None = None,
+        observation_keys: Sequence[str] | None = None,
         n_stack: int = 1,
     ) -> None:
         if not callable(state_fn):
@@ -408,8 +408,8 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         env: gym.Env,
         view: str = "symbolic",
         tile_size: int = 8,
-        actions: Optional[Sequence[int]] = None,
-        observation_keys: Optional[Sequence[str]] = None,
+        actions: Sequence[int] | None = None,
+        observation_keys: Sequence[str] | None = None,
         n_stack: int = 1,
     ) -> None:
         import_minigrid()
@@ -501,7 +501,7 @@ class HiddenVelocity(_PrivilegedDictWrapper):
         env: gym.Env,
         position_indices: Sequence[int],
         n_stack: int = 4,
-        observation_keys: Optional[Sequence[str]] = None,
+        observation_keys: Sequence[str] | None = None,
         view_key: str = "view",
         state_key: str = "state",
     ) -> None:

@@ -1,7 +1,5 @@
 """Small Dict-observation envs for the algorithm tests: a privileged key and a deployable key."""
 
-from typing import Optional
-
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -39,7 +37,7 @@ class TargetReachEnv(gym.Env):
             "obs": np.array([self.position], dtype=np.float32),
         }
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.position = 0.0
         self.target = float(self.np_random.choice([-1.0, 1.0]))
@@ -91,7 +89,7 @@ class SparseCorridorEnv(gym.Env):
         )
         return {"state": state, "view": view}
 
-    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.position = 0
         self.steps = 0

@@ -1,7 +1,6 @@
 """Tests of the A2D algorithms (A2D, the PPO expert update, and A2DTRPO, the TRPO one): the estimator, the buffers,
 the schedule, the API, save/load and bad input."""
 
-import a2d_envs  # noqa: F401
 from operator import attrgetter
 
 import gymnasium as gym
@@ -15,6 +14,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecNormalize
 
+import a2d_envs  # noqa: F401
 from sb3_a2d import A2D, A2DTRPO
 from sb3_a2d.common.a2d_algorithm import mixture_log_prob
 from sb3_a2d.common.asymmetric.buffers import ImitationBuffer
@@ -703,7 +703,7 @@ def test_bad_input():
     with pytest.raises(ValueError, match="missing from the observation"):
         model.predict({"state": env.observation_space["state"].sample()})
     scheduled = A2D("MultiInputPolicy", env, beta=lambda n: 2.0 if n > 0 else 1.0, **COMPACT)
-    with pytest.raises(ValueError, match="beta schedule returned 2.0"):
+    with pytest.raises(ValueError, match=r"beta schedule returned 2\.0"):
         scheduled.learn(64)
 
 

@@ -16,7 +16,7 @@ import subprocess
 import sys
 import warnings
 from pathlib import Path
-from typing import NamedTuple, Optional
+from typing import NamedTuple
 
 import pytest
 
@@ -140,7 +140,7 @@ def test_not_run_blocks_are_few_and_justified():
     assert len(not_run) <= MAX_NOT_RUN, not_run
 
 
-def missing_requirement(example: Example) -> Optional[str]:
+def missing_requirement(example: Example) -> str | None:
     """Why ``example`` cannot run here (an optional dependency it needs is missing), or ``None``."""
     for marker, module in OPTIONAL:
         if marker.search(example.code) and importlib.util.find_spec(module) is None:
@@ -177,7 +177,7 @@ def test_examples_run(page, tmp_path, monkeypatch):
         with warnings.catch_warnings():
             # The examples' own warnings (a batch size that does not divide a shrunk rollout, say) are the budgets'
             warnings.simplefilter("ignore")
-            exec(code, {"__name__": "__main__"})  # noqa: S102
+            exec(code, {"__name__": "__main__"})
     if skipped:
         pytest.skip(f"ran the others; skipped {skipped}")
 

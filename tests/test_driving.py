@@ -10,10 +10,15 @@ import subprocess
 import sys
 import warnings
 
-import a2d_envs
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.evaluation import evaluate_policy
+
+import a2d_envs
 from a2d_envs import driving
 from a2d_envs.driving import (
     CarelessDriver,
@@ -22,10 +27,6 @@ from a2d_envs.driving import (
     OccludedPedestrianEnv,
     PrivilegedDriver,
 )
-from gymnasium.utils.env_checker import check_env as gym_check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
-from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.evaluation import evaluate_policy
 
 CONTINUOUS_ID = "a2d_envs/OccludedPedestrian-v0"
 DISCRETE_ID = "a2d_envs/OccludedPedestrianDiscrete-v0"
@@ -340,7 +341,7 @@ def test_truck_collision_terminates():
 def test_leaving_the_road_terminates():
     env = make(observation_keys=("state",), offroad_penalty=30.0)
     env.reset(seed=0, options={"child": False})
-    for step in range(90):
+    for _step in range(90):
         _, reward, terminated, truncated, info = env.step(np.array([0.0, -1.0]))  # hard left
         if terminated or truncated:
             break

@@ -60,7 +60,7 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     runs = {folder.parent.name: folder for folder in out.glob("TigerDoor/*/seed_0")}
     assert set(runs) == {"rl_mdp", "ail@n_critic_updates=2", "a2d_compact@n_critic_updates=2"}
     assert not list(out.glob("**/*.partial"))
-    for name, folder in runs.items():
+    for _name, folder in runs.items():
         rows = read_progress(folder)
         assert list(rows[0]) == list(PROGRESS_COLUMNS)
         own = [int(row["own_interactions"]) for row in rows]
@@ -313,7 +313,7 @@ def test_clone_fits_a_rule():
     space = spaces.Dict({"state": spaces.Box(-1, 1, (2,), dtype=np.float32)})
     states = np.random.default_rng(0).uniform(-1, 1, (512, 2)).astype(np.float32)
     labels = (states[:, 0] > states[:, 1]).astype(int)
-    policy, accuracy = clone_into_policy(space, spaces.Discrete(2), states, labels, seed=0, epochs=10, batch_size=64)
+    _policy, accuracy = clone_into_policy(space, spaces.Discrete(2), states, labels, seed=0, epochs=10, batch_size=64)
     assert accuracy > 0.95
     with pytest.raises(ValueError, match="as many labels as states"):
         clone_into_policy(space, spaces.Discrete(2), states, labels[:3], seed=0, epochs=1, batch_size=64)
@@ -321,7 +321,7 @@ def test_clone_fits_a_rule():
 
 def test_clone_privileged_driver_and_labelled_states():
     pytest.importorskip("highway_env")
-    policy, accuracy, samples = clone_privileged_driver(
+    _policy, accuracy, samples = clone_privileged_driver(
         "a2d_envs/OccludedPedestrianDiscrete-v0", seed=0, episodes=2, epochs=2
     )
     assert samples > 20 and 0 <= accuracy <= 1

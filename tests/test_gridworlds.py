@@ -8,16 +8,17 @@ dynamic programme over the trainee's beliefs (which proves they are optimal, not
 
 import functools
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable, Optional
 
-import a2d_envs
 import gymnasium as gym
 import numpy as np
 import pytest
-from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL, GridWorldEnv
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import a2d_envs
+from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL, GridWorldEnv
 
 Cell = tuple[int, int]
 
@@ -36,7 +37,7 @@ class Spec:
     env_class: type[GridWorldEnv]
     rows: tuple[str, ...]  # "#" wall, anything else open
     start: Cell
-    button: Optional[Cell]
+    button: Cell | None
     # (goal cells, hazard cells) per hidden layout, in the order of the layout one-hot of "state"
     layouts: tuple[tuple[frozenset[Cell], frozenset[Cell]], ...]
     # The issue's table, literally
@@ -152,7 +153,7 @@ def layout_index(spec: Spec, state: np.ndarray) -> int:
     return int(np.argmax(hidden[:2]))  # the goal one-hot
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def layout_seeds(name: str) -> tuple[int, ...]:
     """For each layout, a seed whose reset draws it: lets tests enumerate the layouts through the env's own reset."""
     spec = SPECS[name]
@@ -185,7 +186,7 @@ def optimal_value(spec: Spec, knows_layout: str, horizon: int = 100) -> float:
     )
 
     # Enumerate reachable belief states and, per action, their outcomes (probability, reward, next state or None)
-    outcomes: dict[tuple, list[list[tuple[float, float, Optional[tuple]]]]] = {}
+    outcomes: dict[tuple, list[list[tuple[float, float, tuple | None]]]] = {}
     frontier = list(initial)
     while frontier:
         state = frontier.pop()
@@ -196,7 +197,7 @@ def optimal_value(spec: Spec, knows_layout: str, horizon: int = 100) -> float:
         for action in MOVES:
             nxt = spec.move(cell, action)
             now_pressed = pressed or nxt == spec.button
-            results: list[tuple[float, float, Optional[tuple]]] = []
+            results: list[tuple[float, float, tuple | None]] = []
             survivors = []
             for k in sorted(belief):
                 goal, hazard = spec.layouts[k]
@@ -614,7 +615,7 @@ def test_seeding(name):
     spec = SPECS[name]
     env_a, env_b = spec.env_class(), spec.env_class()
 
-    def episode(env: gym.Env, seed: Optional[int], rng: np.random.Generator) -> list:
+    def episode(env: gym.Env, seed: int | None, rng: np.random.Generator) -> list:
         obs, _ = env.reset(seed=seed)
         trace = [obs]
         while True:
@@ -792,7 +793,7 @@ def test_render_shows_everything(name):
         tile = frame.shape[0] // spec.size
         np.testing.assert_array_equal(frame, env.render())  # clean: no noise
 
-        def colour(cell: Cell) -> tuple[int, ...]:
+        def colour(cell: Cell, frame: np.ndarray = frame, tile: int = tile) -> tuple[int, ...]:
             return tuple(int(c) for c in frame[cell[1] * tile + tile // 2, cell[0] * tile + tile // 2])
 
         goal, hazard = spec.layouts[layout_index(spec, obs["state"])]

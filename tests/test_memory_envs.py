@@ -11,15 +11,15 @@ episodes, what the child does and what the image shows, and what drivers with an
 
 import importlib.util
 import warnings
-from typing import Optional
 
-import a2d_envs
 import gymnasium as gym
 import numpy as np
 import pytest
-from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import a2d_envs
+from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL
 
 Cell = tuple[int, int]
 UP, RIGHT, DOWN, LEFT = 0, 1, 2, 3
@@ -95,7 +95,7 @@ def belief_value(knows: str) -> float:
     """
     everything = frozenset(range(len(LAYOUTS)))
     initial = [(START, frozenset({k})) for k in everything] if knows == "always" else [(START, everything)]
-    outcomes: dict[tuple, list[list[tuple[float, float, Optional[tuple]]]]] = {}
+    outcomes: dict[tuple, list[list[tuple[float, float, tuple | None]]]] = {}
     frontier = list(initial)
     while frontier:
         state = frontier.pop()
@@ -105,7 +105,7 @@ def belief_value(knows: str) -> float:
         per_action = []
         for action in MOVES:
             nxt = move(cell, action)
-            results: list[tuple[float, float, Optional[tuple]]] = []
+            results: list[tuple[float, float, tuple | None]] = []
             groups: dict[tuple, set[int]] = {}
             for k in sorted(belief):
                 reward, terminal = step_reward(nxt, k)
@@ -364,7 +364,7 @@ class MemoryTrainee:
     """The optimal trainee with memory: onto the button, remember the goal it shows, up to the junction, to it."""
 
     def __init__(self) -> None:
-        self.goal: Optional[int] = None
+        self.goal: int | None = None
 
     def __call__(self, obs: dict, t: int) -> int:
         if t < 2:
@@ -438,7 +438,7 @@ def test_env_checkers_seeding_and_render():
             obs_a, obs_b = env_a.step(action)[0], env_b.step(action)[0]
     # The render shows the doors for people at all times
     env = a2d_envs.TigerDoorMemoryEnv(render_mode="rgb_array")
-    obs, _ = env.reset(seed=layout_seeds()[0])
+    _obs, _ = env.reset(seed=layout_seeds()[0])
     frame = env.render()
     tile = frame.shape[0] // 7
     assert tuple(frame[tile + tile // 2, tile + tile // 2]) == GOAL
@@ -457,9 +457,8 @@ def run_glimpse_episode(env: gym.Env, driver, seed: int, child: bool) -> dict:
     ``child_visible()``, child pixels in the image, whether the child's square is surely inside the image's view
     (some pixel centre in it, 0.5 m apart, 4 m behind to 20 m ahead of the ego's centre), whether the child runs,
     and whether it is in the ego's path."""
-    from tests.test_driving import eye_of, is_colour, sight_blocked
-
     from a2d_envs import driving
+    from tests.test_driving import eye_of, is_colour, sight_blocked
 
     base = env.unwrapped
     obs, info = env.reset(seed=seed, options={"child": child})
@@ -550,9 +549,8 @@ def test_child_is_seen_then_hidden_before_it_crosses(env_id):
 @needs_highway_env
 @pytest.mark.parametrize("env_id", GLIMPSE_IDS)
 def test_image_differs_from_an_empty_road_only_where_the_child_is_in_sight(env_id):
-    from tests.test_driving import eye_of, sight_blocked
-
     from a2d_envs.driving import CautiousDriver
+    from tests.test_driving import eye_of, sight_blocked
 
     with_child, without_child = make_glimpse(env_id), make_glimpse(env_id)
     driver = CautiousDriver(with_child)  # it ignores the child entries: both envs see the same actions
@@ -625,9 +623,8 @@ def test_the_paper_drivers_in_the_glimpse_scenario(env_id):
     """The privileged and cautious drivers come within the trigger distance only once the child has hidden again,
     so it starts to run where it would in the base scenario, and their slow speed still avoids it; the careless
     driver hits it."""
-    from tests.test_driving import run_episode
-
     from a2d_envs.driving import EGO_LENGTH, CarelessDriver, CautiousDriver, PrivilegedDriver
+    from tests.test_driving import run_episode
 
     env = make_glimpse(env_id, observation_keys=("state",))
     base = env.unwrapped

@@ -316,7 +316,7 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     # A progress file that is not the one result.json records
     with open(copied / "progress.csv", "a") as file:
         file.write("0,0,0,0,0,0,0,0,0,0\n")
-    with pytest.raises(SystemExit, match="progress.csv is not the one result.json records"):
+    with pytest.raises(SystemExit, match=r"progress\.csv is not the one result\.json records"):
         main(report)
 
 

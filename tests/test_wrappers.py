@@ -10,10 +10,14 @@ import sys
 import warnings
 from typing import Any
 
-import a2d_envs
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium import spaces
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
 from a2d_envs.external import EXTERNAL_IDS, RGB_TILE_SIZE, make_hidden_velocity, make_minigrid
 from a2d_envs.wrappers import (
     DOOR_KEY_ACTIONS,
@@ -25,10 +29,6 @@ from a2d_envs.wrappers import (
     import_minigrid,
     minigrid_state,
 )
-from gymnasium import spaces
-from gymnasium.utils.env_checker import check_env as gym_check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
-from stable_baselines3.common.vec_env import DummyVecEnv
 
 LAVA_GAP = "a2d_envs/MiniGrid-LavaGapS7-View3-v0"
 LAVA_CROSSING = "a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0"
@@ -132,7 +132,7 @@ def test_missing_minigrid_says_how_to_install(monkeypatch):
 @pytest.mark.parametrize("env_id", ALL_IDS)
 def test_spaces(env_id):
     env = make(env_id)
-    view_key, shapes, action_space = SPEC[env_id]
+    _view_key, shapes, action_space = SPEC[env_id]
     assert set(env.observation_space.spaces) == set(shapes)
     for key, (shape, dtype) in shapes.items():
         assert env.observation_space[key].shape == shape
@@ -188,7 +188,7 @@ def test_seeding(env_id):
 
 @pytest.mark.parametrize("env_id", ALL_IDS)
 def test_observation_keys(env_id):
-    view_key, shapes, _ = SPEC[env_id]
+    view_key, _shapes, _ = SPEC[env_id]
     for keys in ([view_key], ["state"], ["state", view_key], (view_key, "state")):
         env = make(env_id, observation_keys=keys)
         assert set(env.observation_space.spaces) == set(keys)
@@ -200,7 +200,7 @@ def test_observation_keys(env_id):
     for bad in ([], ["compact"], [other_view], ["state", "state"]):
         with pytest.raises(ValueError, match="observation_keys"):
             make(env_id, observation_keys=bad)
-    with pytest.raises(ValueError, match="observation_keys.*string"):
+    with pytest.raises(ValueError, match=r"observation_keys.*string"):
         make(env_id, observation_keys=view_key)
 
 
@@ -384,8 +384,9 @@ def test_rgb_view_is_minigrid_rgb_partial_view():
 def test_rgb_image_fits_the_cnns():
     # The 36x36 image goes through SB3's NatureCNN and through SmallCNN with one cell per patch
     pytest.importorskip("minigrid")
-    from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
     from stable_baselines3 import PPO
+
+    from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 
     small_cnn = {"features_extractor_class": SmallCNNCombinedExtractor, "features_extractor_kwargs": {"patch_size": 12}}
     for policy_kwargs in ({}, small_cnn):
@@ -418,11 +419,11 @@ def test_hidden_velocity_view_is_positions_only(env_id, base_id, indices):
     obs, _ = env.reset(seed=7)
     raw, _ = twin.reset(seed=7)
     history = [raw] * 4
-    for t, action in enumerate([None, *actions]):
+    for _t, action in enumerate([None, *actions]):
         if action is not None:
             obs, _, terminated, _, _ = env.step(action)
             raw, *_ = twin.step(action)
-            history = history[1:] + [raw]
+            history = [*history[1:], raw]
         np.testing.assert_array_equal(obs["state"], raw)
         np.testing.assert_array_equal(obs["view"], np.concatenate([frame[list(indices)] for frame in history]))
         if action is not None and terminated:

@@ -15,7 +15,6 @@ import time
 import zipfile
 from pathlib import Path
 
-import a2d_envs  # noqa: F401
 import numpy as np
 import optuna
 import pytest
@@ -27,6 +26,7 @@ from rl_zoo3.utils import SimpleLinearSchedule
 from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecNormalize
 
+import a2d_envs
 from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 from sb3_a2d.zoo import (
@@ -377,10 +377,16 @@ def test_two_workers_share_a_journal_storage_and_survive_a_killed_worker(tmp_pat
     storage = tmp_path / "shared" / "study.log"
     command = [sys.executable, "-m", "sb3_a2d.train"]
     workers = [
-        subprocess.Popen([*command, *optimize_args(storage, n_trials=2)], cwd=tmp_path, env=_env(), stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True)
+        subprocess.Popen(
+            [*command, *optimize_args(storage, n_trials=2)],
+            cwd=tmp_path,
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         for _ in range(2)
-    ]  # fmt: skip
+    ]
     for worker in workers:
         output, _ = worker.communicate(timeout=180)
         assert worker.returncode == 0, output[-3000:]

@@ -1,8 +1,8 @@
 """A2D: adaptive asymmetric DAgger (Warrington et al., "Robust Asymmetric Learning in POMDPs", ICML 2021), with the
 expert updated by PPO's clipped surrogate."""
 
-from collections.abc import Sequence
-from typing import Any, Callable, ClassVar, Optional, TypeVar, Union
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
@@ -54,51 +54,52 @@ class A2D(A2DAlgorithm):
             name: f"it is an argument of A2DTRPO, the TRPO expert update: use sb3_a2d.A2DTRPO(..., {name}=...)."
             for name in _TRPO_ARGUMENTS
         },
-        "expert_update": "A2D is the PPO expert update; for the TRPO update use sb3_a2d.A2DTRPO (without expert_update).",
+        "expert_update": "A2D is the PPO expert update; for the TRPO update use sb3_a2d.A2DTRPO (without "
+        "expert_update).",
         "trust_region_kl": "the TRPO trust region is A2DTRPO(target_kl=...); A2D's target_kl is PPO's early stop.",
     }
 
     def __init__(
         self,
-        policy: Union[str, type[A2DPolicy]],
-        env: Union[GymEnv, str],
+        policy: str | type[A2DPolicy],
+        env: GymEnv | str,
         expert_keys: Sequence[str] = ("state",),
         trainee_keys: Sequence[str] = ("image",),
-        privileged_keys: Optional[Sequence[str]] = None,
+        privileged_keys: Sequence[str] | None = None,
         expert_reads_trainee_keys: bool = True,
-        beta: Union[float, Callable[[int], float]] = 1.0,
+        beta: float | Callable[[int], float] = 1.0,
         beta_decay: float = 0.8,
         train_expert: bool = True,
-        expert: Union[None, str, ActorCriticPolicy] = None,
+        expert: str | ActorCriticPolicy | None = None,
         use_q: bool = False,
         imitation_buffer_size: int = 5000,
         imitation_epochs: int = 2,
         imitation_batch_size: int = 64,
         imitation_learning_rate: float = 3e-4,
-        learning_rate: Union[float, Schedule] = 3e-4,
+        learning_rate: float | Schedule = 3e-4,
         n_steps: int = 2048,
         batch_size: int = 64,
         n_epochs: int = 10,
         gamma: float = 0.995,
         gae_lambda: float = 0.9,
-        clip_range: Union[float, Schedule] = 0.2,
+        clip_range: float | Schedule = 0.2,
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
-        max_importance_weight: Optional[float] = 10.0,
+        max_importance_weight: float | None = 10.0,
         expert_divergence_coef: float = 1.0,
-        ent_coef: Union[float, str, Schedule] = 0.01,
+        ent_coef: float | str | Schedule = 0.01,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
-        target_kl: Optional[float] = None,
+        target_kl: float | None = None,
         q_learning_rate: float = 3e-4,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
-        tensorboard_log: Optional[str] = None,
-        policy_kwargs: Optional[dict[str, Any]] = None,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
         verbose: int = 0,
-        seed: Optional[int] = None,
-        device: Union[th.device, str] = "auto",
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
         super().__init__(

@@ -1,8 +1,8 @@
 """A2D with the expert updated by a TRPO step (the paper's update for its gridworlds)."""
 
 import copy
-from collections.abc import Sequence
-from typing import Any, Callable, ClassVar, NamedTuple, Optional, TypeVar, Union
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 import torch as th
@@ -28,7 +28,7 @@ class ExpertObjective(NamedTuple):
     #: The expert's mean entropy on the rollout
     entropy: th.Tensor
     #: F on the rollout (None when ``expert_divergence_coef`` is 0: it is not computed then)
-    divergence: Optional[th.Tensor]
+    divergence: th.Tensor | None
 
 
 class A2DTRPO(A2DAlgorithm):
@@ -76,22 +76,22 @@ class A2DTRPO(A2DAlgorithm):
 
     def __init__(
         self,
-        policy: Union[str, type[A2DPolicy]],
-        env: Union[GymEnv, str],
+        policy: str | type[A2DPolicy],
+        env: GymEnv | str,
         expert_keys: Sequence[str] = ("state",),
         trainee_keys: Sequence[str] = ("image",),
-        privileged_keys: Optional[Sequence[str]] = None,
+        privileged_keys: Sequence[str] | None = None,
         expert_reads_trainee_keys: bool = True,
-        beta: Union[float, Callable[[int], float]] = 1.0,
+        beta: float | Callable[[int], float] = 1.0,
         beta_decay: float = 0.8,
         train_expert: bool = True,
-        expert: Union[None, str, ActorCriticPolicy] = None,
+        expert: str | ActorCriticPolicy | None = None,
         use_q: bool = False,
         imitation_buffer_size: int = 5000,
         imitation_epochs: int = 2,
         imitation_batch_size: int = 64,
         imitation_learning_rate: float = 3e-4,
-        learning_rate: Union[float, Schedule] = 3e-4,
+        learning_rate: float | Schedule = 3e-4,
         n_steps: int = 2048,
         batch_size: int = 64,
         gamma: float = 0.995,
@@ -104,19 +104,19 @@ class A2DTRPO(A2DAlgorithm):
         line_search_max_iter: int = 10,
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
-        max_importance_weight: Optional[float] = 10.0,
+        max_importance_weight: float | None = 10.0,
         expert_divergence_coef: float = 1.0,
-        ent_coef: Union[float, str, Schedule] = 0.01,
+        ent_coef: float | str | Schedule = 0.01,
         max_grad_norm: float = 0.5,
         q_learning_rate: float = 3e-4,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
-        tensorboard_log: Optional[str] = None,
-        policy_kwargs: Optional[dict[str, Any]] = None,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
         verbose: int = 0,
-        seed: Optional[int] = None,
-        device: Union[th.device, str] = "auto",
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
         super().__init__(

@@ -1,7 +1,7 @@
 """Asymmetric PPO: PPO whose actor reads the deployable keys and whose value function reads the privileged ones."""
 
 from collections.abc import Sequence
-from typing import Any, ClassVar, Optional, Union
+from typing import Any, ClassVar
 
 from stable_baselines3 import PPO
 from stable_baselines3.common.policies import BasePolicy
@@ -32,11 +32,11 @@ class AsymmetricPPO(PPO):
 
     def __init__(
         self,
-        policy: Union[str, type[AsymmetricActorCriticPolicy]],
-        env: Union[GymEnv, str],
-        actor_keys: Optional[Sequence[str]] = None,
-        critic_keys: Optional[Sequence[str]] = None,
-        policy_kwargs: Optional[dict[str, Any]] = None,
+        policy: str | type[AsymmetricActorCriticPolicy],
+        env: GymEnv | str,
+        actor_keys: Sequence[str] | None = None,
+        critic_keys: Sequence[str] | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
         policy_kwargs = dict(policy_kwargs or {})

@@ -7,8 +7,8 @@ the importance weights, the divergence term, the beta schedule, expert loading a
 
 import copy
 import warnings
-from collections.abc import Sequence
-from typing import Any, Callable, ClassVar, Optional, TypeVar, Union
+from collections.abc import Callable, Sequence
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
@@ -177,42 +177,42 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
     def __init__(
         self,
-        policy: Union[str, type[A2DPolicy]],
-        env: Union[GymEnv, str],
+        policy: str | type[A2DPolicy],
+        env: GymEnv | str,
         expert_keys: Sequence[str] = ("state",),
         trainee_keys: Sequence[str] = ("image",),
-        privileged_keys: Optional[Sequence[str]] = None,
+        privileged_keys: Sequence[str] | None = None,
         expert_reads_trainee_keys: bool = True,
-        beta: Union[float, Callable[[int], float]] = 1.0,
+        beta: float | Callable[[int], float] = 1.0,
         beta_decay: float = 0.8,
         train_expert: bool = True,
-        expert: Union[None, str, ActorCriticPolicy] = None,
+        expert: str | ActorCriticPolicy | None = None,
         use_q: bool = False,
         imitation_buffer_size: int = 5000,
         imitation_epochs: int = 2,
         imitation_batch_size: int = 64,
         imitation_learning_rate: float = 3e-4,
-        learning_rate: Union[float, Schedule] = 3e-4,
+        learning_rate: float | Schedule = 3e-4,
         n_steps: int = 2048,
         batch_size: int = 64,
         gamma: float = 0.995,
         gae_lambda: float = 0.9,
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
-        max_importance_weight: Optional[float] = 10.0,
+        max_importance_weight: float | None = 10.0,
         expert_divergence_coef: float = 1.0,
-        ent_coef: Union[float, str, Schedule] = 0.01,
+        ent_coef: float | str | Schedule = 0.01,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
         q_learning_rate: float = 3e-4,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
-        tensorboard_log: Optional[str] = None,
-        policy_kwargs: Optional[dict[str, Any]] = None,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
         verbose: int = 0,
-        seed: Optional[int] = None,
-        device: Union[th.device, str] = "auto",
+        seed: int | None = None,
+        device: th.device | str = "auto",
         _init_setup_model: bool = True,
     ) -> None:
         if use_sde:
@@ -263,7 +263,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self._n_iterations = 0
 
         #: Loaded into the expert by ``_setup_model`` (the subclass calls it once its own arguments are set)
-        self._pretrained_expert: Optional[ActorCriticPolicy] = None
+        self._pretrained_expert: ActorCriticPolicy | None = None
         if expert is not None:
             self._check_keys()  # the expert keys must exist before the expert's space can be checked
             self._pretrained_expert = self._load_expert(expert)
@@ -294,8 +294,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         leaked = [key for key in self.trainee_keys if key in privileged]
         if leaked:
             raise ValueError(
-                f"trainee_keys {list(self.trainee_keys)} include the privileged key(s) {leaked}: the trainee must run on "
-                "deployable observations only. Remove them from trainee_keys, or, if the expert should also read "
+                f"trainee_keys {list(self.trainee_keys)} include the privileged key(s) {leaked}: the trainee must run "
+                "on deployable observations only. Remove them from trainee_keys, or, if the expert should also read "
                 "them, pass privileged_keys listing only the truly privileged keys."
             )
 
@@ -369,7 +369,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     def _current_ent_coef(self) -> float:
         return self.ent_coef_schedule(self._current_progress_remaining)
 
-    def _load_expert(self, expert: Union[str, ActorCriticPolicy]) -> ActorCriticPolicy:
+    def _load_expert(self, expert: str | ActorCriticPolicy) -> ActorCriticPolicy:
         """Resolve the ``expert`` argument to a policy whose observation space is the expert keys' sub-Dict."""
         if isinstance(expert, str):
             expert = _expert_from_file(expert, self.device)
@@ -719,10 +719,10 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     def predict_expert(
         self,
         observation: dict[str, np.ndarray],
-        state: Optional[tuple[np.ndarray, ...]] = None,
-        episode_start: Optional[np.ndarray] = None,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
         deterministic: bool = False,
-    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """Act with the expert (needs the expert's keys); ``predict`` acts with the trainee."""
         return self.policy.predict_expert(observation, state, episode_start, deterministic)
 
@@ -750,7 +750,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         return state_dicts, []
 
 
-def _expert_from_file(path: str, device: Union[th.device, str]) -> ActorCriticPolicy:
+def _expert_from_file(path: str, device: th.device | str) -> ActorCriticPolicy:
     """The expert of a saved A2D model (either expert update), or the policy of a saved SB3 on-policy model."""
     data, params, _ = load_from_zip_file(path, device=device)
     if data is None or "policy_class" not in data:
@@ -776,7 +776,7 @@ def _expert_from_file(path: str, device: Union[th.device, str]) -> ActorCriticPo
     raise ValueError(f"The model in {path!r} has a {policy_class}, not an ActorCriticPolicy.")
 
 
-def _as_schedule(value: Union[float, str, Schedule], name: str) -> FloatSchedule:
+def _as_schedule(value: float | str | Schedule, name: str) -> FloatSchedule:
     """A float, a schedule, or ``"lin_<start>"`` (linear from ``start`` to 0, as rl-zoo writes it) as a schedule."""
     if isinstance(value, str):
         if not value.startswith("lin_"):

@@ -1,5 +1,5 @@
 import warnings
-from typing import Any, Union
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -37,12 +37,13 @@ class A2DEvalCallback(EvalCallback):
     :param divergence_threshold: F(psi) (nats) above which the divergence counts as high
     :param return_gap_threshold: Expert-minus-trainee return (reward units) above which the gap counts as large
     :param patience: Consecutive suspicious evaluations before warning
-    :param kwargs: Other ``EvalCallback`` arguments (``best_model_save_path``, ``log_path``, ``callback_on_new_best``...)
+    :param kwargs: Other ``EvalCallback`` arguments (``best_model_save_path``, ``log_path``,
+        ``callback_on_new_best``...)
     """
 
     def __init__(
         self,
-        eval_env: Union[gym.Env, VecEnv],
+        eval_env: gym.Env | VecEnv,
         n_eval_episodes: int = 100,
         eval_freq: int = 10000,
         deterministic: bool = False,
@@ -108,9 +109,9 @@ class A2DEvalCallback(EvalCallback):
             self.warned = True
             warnings.warn(
                 f"For {self.patience} evaluations the policy divergence F(psi) = {divergence:.3f} stayed above "
-                f"{self.divergence_threshold} while the expert ({self.last_expert_return:.2f}) outperformed the trainee "
-                f"({self.last_mean_reward:.2f}) by {gap:.2f}: the expert is exploiting information the trainee cannot "
-                "see, a sign of a biased expert gradient. Try use_q=True or a lower gae_lambda (paper, appendix "
+                f"{self.divergence_threshold} while the expert ({self.last_expert_return:.2f}) outperformed the "
+                f"trainee ({self.last_mean_reward:.2f}) by {gap:.2f}: the expert is exploiting information the trainee "
+                "cannot see, a sign of a biased expert gradient. Try use_q=True or a lower gae_lambda (paper, appendix "
                 "'Estimating the Q Function').",
                 UserWarning,
                 stacklevel=2,

@@ -20,11 +20,12 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
-from typing import Any, Callable, Optional, Protocol
+from typing import Any, Protocol
 
 #: Where :func:`report_progress` sends ``(run folder, new interactions)`` in this process (set by the backend)
-_progress_sink: Optional[Any] = None
+_progress_sink: Any | None = None
 #: ``prctl`` option that makes the kernel send a signal when the parent dies (``linux/prctl.h``)
 PR_SET_PDEATHSIG = 1
 #: Seconds between two looks of the watchdog thread at the parent's pid
@@ -86,14 +87,14 @@ class InProcessBackend:
 
     def __init__(self) -> None:
         global _progress_sink
-        self._queue: "queue.SimpleQueue[tuple[str, int]]" = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[tuple[str, int]] = queue.SimpleQueue()
         _progress_sink = self._queue
 
     def submit(self, function: Callable[..., Any], *args: Any) -> Future:
         future: Future = Future()
         try:
             future.set_result(function(*args))
-        except Exception as error:  # noqa: BLE001  (the runner reports it as the run's failure)
+        except Exception as error:
             future.set_exception(error)
         return future
 

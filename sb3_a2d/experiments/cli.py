@@ -9,7 +9,7 @@
 
 import sys
 from collections.abc import Sequence
-from typing import Any, Optional
+from typing import Any
 
 USAGE = (
     "usage: python -m sb3_a2d.experiments {run,report} [options]\n"
@@ -19,7 +19,7 @@ USAGE = (
 )
 
 
-def main(argv: Optional[Sequence[str]] = None) -> Any:
+def main(argv: Sequence[str] | None = None) -> Any:
     """Dispatch ``run`` and ``report``.
 
     :param argv: The arguments (default: ``sys.argv[1:]``)

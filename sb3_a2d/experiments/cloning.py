@@ -5,8 +5,8 @@ The algorithm does not depend on this module; it needs only PyTorch, Stable-Base
 :func:`clone_privileged_driver`, the driving scenario's highway-env).
 """
 
-from collections.abc import Sequence
-from typing import Any, Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np

@@ -1,7 +1,7 @@
 """The driving scenario's metrics (the paper's Fig. 6): return, waypoints, child collisions, completed routes."""
 
-from collections.abc import Sequence
-from typing import Any, Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import gymnasium as gym
 import numpy as np

@@ -1,8 +1,9 @@
 """Fast, batched evaluation of a policy's episode returns, as the paper measures them (stochastic policy, a fixed
 budget of interactions)."""
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Optional
+from typing import Any
 
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
@@ -38,7 +39,7 @@ def evaluate_returns(
     env: VecEnv,
     deterministic: bool = False,
     max_episodes: int = 500,
-    max_interactions: Optional[int] = 2000,
+    max_interactions: int | None = 2000,
     balanced: bool = False,
 ) -> EvaluationResult:
     """Run ``predict`` in ``env`` until ``max_episodes`` episodes have ended or ``max_interactions`` env steps
@@ -84,7 +85,7 @@ def evaluate_returns(
 
 
 def evaluate_model(
-    model: Any, eval_env: VecEnv, max_episodes: int, max_interactions: Optional[int], balanced: bool = False
+    model: Any, eval_env: VecEnv, max_episodes: int, max_interactions: int | None, balanced: bool = False
 ) -> dict[str, float]:
     """One evaluation row of a model: the deployed policy's stochastic and deterministic returns, and, for A2D,
     its expert's return, F(psi) and beta.

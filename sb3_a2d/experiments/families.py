@@ -9,7 +9,7 @@ without the runner.
 """
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any
 
 #: Hyperparameters whose values are observation keys: a family's ``key_map`` renames the keys in them too
 KEY_ARGUMENTS = ("expert_keys", "trainee_keys", "actor_keys", "critic_keys", "privileged_keys")
@@ -35,9 +35,9 @@ class Method:
     algo: str
     observation_keys: tuple[str, ...]
     hyperparams: dict[str, Any] = field(default_factory=dict)
-    expert: Optional[str] = None
+    expert: str | None = None
     sees_state: bool = False
-    entry_keys: Optional[tuple[str, ...]] = None
+    entry_keys: tuple[str, ...] | None = None
 
     @property
     def needs_expert(self) -> bool:
@@ -57,7 +57,7 @@ class EnvConfig:
     """
 
     env_id: str
-    return_range: Optional[tuple[float, float]] = None
+    return_range: tuple[float, float] | None = None
     key_map: dict[str, str] = field(default_factory=dict)
     requires: tuple[str, ...] = ()
 
@@ -90,11 +90,11 @@ class Family:
     groups: dict[str, tuple[str, ...]]
     default_methods: str
     eval_freq: int
-    eval_interactions: Optional[int]
+    eval_interactions: int | None
     eval_episodes: int
     final_eval_episodes: int
     balanced_eval: bool
-    expert_budget: Optional[int]
+    expert_budget: int | None
     final_evaluation: str = "returns"
     report_metric: str = "final_trainee_return"
 

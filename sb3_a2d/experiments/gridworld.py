@@ -9,7 +9,6 @@ gridworld family.
 
 import sys
 from collections.abc import Sequence
-from typing import Optional
 
 from sb3_a2d.experiments.evaluation import evaluate_model
 from sb3_a2d.experiments.families import GRIDWORLD
@@ -39,7 +38,7 @@ __all__ = [
 ]
 
 
-def main(argv: Optional[Sequence[str]] = None) -> None:
+def main(argv: Sequence[str] | None = None) -> None:
     """Run the gridworld suite (``plot`` as first argument: its report), as the runner's command line does.
 
     :param argv: The arguments (default: ``sys.argv[1:]``)

@@ -10,12 +10,12 @@ import warnings
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
-import a2d_envs  # noqa: F401  (registers the ids)
 import gymnasium as gym
 import numpy as np
 
+import a2d_envs  # noqa: F401  (registers the ids)
 from sb3_a2d.experiments.families import GRIDWORLD
 from sb3_a2d.experiments.storage import read_runs as read_run_list
 
@@ -157,7 +157,7 @@ def plot_env(env: str, runs: Runs, out: Path) -> Path:
     return path
 
 
-def first_reaching(run: dict, target: float) -> Optional[float]:
+def first_reaching(run: dict, target: float) -> float | None:
     for row in run["rows"]:
         if row["trainee_return"] >= target:
             return row["interactions"]
@@ -192,7 +192,8 @@ def table(runs: Runs) -> str:
         paper = paper_claim(env, folder)
         seconds = [run["result"]["wall_clock_s"] for run in finished]
         lines.append(
-            f"| {env} | {label_of(folder)} | {quartiles(finals)} | {', '.join(f'{value:.2f}' for value in finals) or '—'} "
+            f"| {env} | {label_of(folder)} | {quartiles(finals)} "
+            f"| {', '.join(f'{value:.2f}' for value in finals) or '—'} "
             f"| {paper} | {sum(final >= target for final in finals)}/{len(finished)} (≥ {target:g}) "
             f"| {len(reached_at)}/{len(finished)} "
             f"| {f'{np.median(reached_at):,.0f}' if reached_at else '—'} "
@@ -246,7 +247,8 @@ def write_report(runs: Runs, out: Path, command: str) -> list[Path]:
         ),
         table(runs),
         "",
-        f"Sum of the runs' wall-clock: {total / 60:.1f} min (runs in parallel overlap; the command prints its own total).",
+        f"Sum of the runs' wall-clock: {total / 60:.1f} min (runs in parallel overlap; the command prints its own "
+        "total).",
         "",
         per_seed_time(runs),
         "",

@@ -1,8 +1,8 @@
 """The paper's "Pre-Enc" baseline: an image encoder pretrained to regress the state from the image on rollouts of
 the MDP expert, then frozen under a PPO policy head with an asymmetric value function (appendix B)."""
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable, Union
 
 import numpy as np
 import torch as th
@@ -91,7 +91,7 @@ class PretrainedStateEncoder(BaseFeaturesExtractor):
     """
 
     def __init__(
-        self, observation_space: spaces.Dict, encoder_path: Union[str, Path], state_dim: int, cnn_output_dim: int = 128
+        self, observation_space: spaces.Dict, encoder_path: str | Path, state_dim: int, cnn_output_dim: int = 128
     ) -> None:
         super().__init__(observation_space, features_dim=state_dim)
         self.encoder = StateEncoder(observation_space, state_dim, cnn_output_dim)

@@ -10,7 +10,7 @@ import subprocess
 from collections.abc import Sequence
 from enum import Enum
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 #: Distributions whose versions every result records (``None`` where one is not installed)
 DISTRIBUTIONS = ("torch", "stable-baselines3", "sb3-contrib", "rl-zoo3", "gymnasium", "numpy", "sb3-a2d")
@@ -19,7 +19,7 @@ DISTRIBUTIONS = ("torch", "stable-baselines3", "sb3-contrib", "rl-zoo3", "gymnas
 CODE_PATHS = ("sb3_a2d", "envs", "zoo_configs", "setup.py")
 
 
-def _git(root: Path, *arguments: str) -> Optional[str]:
+def _git(root: Path, *arguments: str) -> str | None:
     try:
         completed = subprocess.run(
             ["git", "-C", str(root), *arguments], capture_output=True, text=True, timeout=30, check=False
@@ -54,19 +54,19 @@ def git_state() -> dict[str, Any]:
     }
 
 
-def _version(distribution: str) -> Optional[str]:
+def _version(distribution: str) -> str | None:
     try:
         return importlib.metadata.version(distribution)
     except importlib.metadata.PackageNotFoundError:
         return None
 
 
-def package_versions(extra: Sequence[str] = ()) -> dict[str, Optional[str]]:
+def package_versions(extra: Sequence[str] = ()) -> dict[str, str | None]:
     """Python's version and those of the libraries a result depends on.
 
     :param extra: Further distributions to record (the simulator of the run's env, e.g. ``"minigrid"``)
     """
-    versions: dict[str, Optional[str]] = {"python": platform.python_version()}
+    versions: dict[str, str | None] = {"python": platform.python_version()}
     versions.update({name: _version(name) for name in (*DISTRIBUTIONS, *extra)})
     return versions
 

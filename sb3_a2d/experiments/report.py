@@ -15,7 +15,7 @@ import warnings
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -102,7 +102,7 @@ def quartiles(values: Sequence[float], digits: int = 2) -> str:
     return f"{median:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def first_reaching(run: dict[str, Any], target: float, column: str = "trainee_return") -> Optional[float]:
+def first_reaching(run: dict[str, Any], target: float, column: str = "trainee_return") -> float | None:
     """The interactions of the first evaluation of ``run`` at or above ``target``, or ``None``."""
     for row in run["rows"]:
         if row[column] >= target:
@@ -126,7 +126,7 @@ def plot_curves(
     groups: dict[str, list[dict[str, Any]]],
     labels: dict[str, str],
     path: Path,
-    band: Optional[tuple] = None,
+    band: tuple | None = None,
 ) -> Path:
     """One figure of the stochastic trainee's return against interactions, per method the median and the band
     between the quartiles over seeds.
@@ -186,8 +186,9 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
     lines = [
         f"### {env} (`{family.envs[env].env_id}`, returns in [{low:g}, {high:g}])",
         "",
-        f"| method | seeds | final return, median [25 %, 75 %] | per seed | interactions to {TARGET_SHARE * 100:.0f} % of the "
-        f"best final return ({target:.3g}), median | seeds reaching it | stale runs |",
+        "| method | seeds | final return, median [25 %, 75 %] | per seed "
+        f"| interactions to {TARGET_SHARE * 100:.0f} % of the best final return ({target:.3g}), median "
+        "| seeds reaching it | stale runs |",
         "|---|---|---|---|---|---|---|",
     ]
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
@@ -196,12 +197,13 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {f'{np.median(reached):,.0f}' if reached else '—'} | {len(reached)}/{len(finished)} | {_stale_cell(runs)} |"
+            f"| {f'{np.median(reached):,.0f}' if reached else '—'} | {len(reached)}/{len(finished)} "
+            f"| {_stale_cell(runs)} |"
         )
     if "a2d" in medians and "ppo_view" in medians and high > low:
         gap = (medians["a2d"] - medians["ppo_view"]) / (high - low)
         lines += ["", f"A2D − PPO (view), medians: {gap:+.3f} of the return range."]
-    return lines + [""]
+    return [*lines, ""]
 
 
 #: Driving metrics of the table: ``result.json``'s ``driving`` block, (evaluation, key, column title)
@@ -230,7 +232,7 @@ def driving_table(family: Family, env: str, groups: dict[str, list[dict[str, Any
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | " + " | ".join(cells) + f" | {_stale_cell(runs)} |"
         )
-    return lines + [""]
+    return [*lines, ""]
 
 
 def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, command: str) -> list[Path]:
@@ -292,7 +294,7 @@ def report_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> list[Path]:
+def main(argv: Sequence[str] | None = None) -> list[Path]:
     """``python -m sb3_a2d.experiments report ...``: check the runs, write the tables and figures.
 
     :return: the files written

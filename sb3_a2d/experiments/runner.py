@@ -22,7 +22,6 @@ import functools
 import hashlib
 import inspect
 import json
-import os
 import sys
 import time
 from collections import Counter
@@ -30,7 +29,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 import yaml
@@ -86,14 +85,14 @@ class RunSpec:
     env: str
     method: str
     seed: int
-    budget: Optional[int]
+    budget: int | None
     out: str
     overrides: tuple[tuple[str, Any], ...] = ()
     eval_freq: int = 20_000
-    eval_interactions: Optional[int] = 2000
+    eval_interactions: int | None = 2000
     eval_episodes: int = 500
     final_eval_episodes: int = 2000
-    expert_budget: Optional[int] = 122_880
+    expert_budget: int | None = 122_880
     pretrain_samples: int = 10_000
     pretrain_epochs: int = 100
     suite: str = "gridworld"
@@ -237,7 +236,6 @@ def resolve(suite: str, env: str, method: str, overrides: Sequence[tuple[str, An
     :return: the algorithm, its zoo config and its constructor arguments
     """
     import a2d_envs  # noqa: F401  (registers the ids)
-
     from sb3_a2d.zoo import load_zoo_config
 
     family = FAMILIES[suite]
@@ -260,7 +258,7 @@ _UNREAD_BY_TRPO = ("target_kl", "clip_range", "vf_coef")
 _RENAMED_FOR_TRPO = {"trust_region_kl": "target_kl", "n_epochs": "n_critic_updates"}
 
 
-def current_names(algo: Optional[str], hyperparams: dict[str, Any]) -> tuple[Optional[str], dict[str, Any]]:
+def current_names(algo: str | None, hyperparams: dict[str, Any]) -> tuple[str | None, dict[str, Any]]:
     """A recorded algorithm and its hyperparameters under today's names: ``a2d`` with ``expert_update: trpo``, as
     results recorded the TRPO expert update before it was its own class, is ``a2d_trpo`` with A2DTRPO's
     arguments; ``expert_update: ppo`` is plain ``a2d``.
@@ -587,7 +585,6 @@ def default_budget(suite: str, env: str) -> int:
     entries the suite's methods use on ``env`` (the same for all of them, whichever a command asks for, so that
     RL (MDP) also reaches the expert's budget)."""
     import a2d_envs  # noqa: F401
-
     from sb3_a2d.zoo import load_zoo_config
 
     family = FAMILIES[suite]
@@ -663,7 +660,7 @@ class Outcome:
 
     status: str
     folder: str
-    result: Optional[dict[str, Any]] = None
+    result: dict[str, Any] | None = None
 
 
 def execute(spec: RunSpec, expert_only: bool = False) -> Outcome:
@@ -720,7 +717,7 @@ class _Task:
     not_before: float = 0.0
 
 
-def run_all(specs: list[RunSpec], workers: int = 1, backend: Optional[Backend] = None) -> Counter:
+def run_all(specs: list[RunSpec], workers: int = 1, backend: Backend | None = None) -> Counter:
     """Run every unfinished spec, in the given order, ``workers`` at a time; returns what was done.
 
     A run is handed to a worker only when one is free, so the order holds: a run that waits for its RL (MDP)
@@ -814,7 +811,7 @@ def run_all(specs: list[RunSpec], workers: int = 1, backend: Optional[Backend] =
                 finished_any = True
                 try:
                     outcome = handle.result()
-                except Exception as error:  # noqa: BLE001  (a run's failure; the others go on)
+                except Exception as error:
                     failures.append(f"{task.spec.folder}: {type(error).__name__}: {error}")
                     if type(error).__name__ == "BrokenProcessPool":
                         # A worker died (out of memory, a signal): the pool takes no more runs
@@ -901,7 +898,8 @@ def check_overrides(
         refusing_any = {method for refusing in refused.values() for method in refusing}
         takers = [method for method in methods if method != "rl_mdp" and method not in refusing_any]
         fix = (
-            f"leave those methods out of this command (e.g. --methods {','.join(takers)}) and run them in one without it"
+            f"leave those methods out of this command (e.g. --methods {','.join(takers)}) and run them in one "
+            "without it"
             if takers
             else "no method asked for takes it: check the name against the algorithm's arguments"
         )
@@ -1035,7 +1033,7 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
     ]
 
 
-def main(argv: Optional[Sequence[str]] = None) -> Counter:
+def main(argv: Sequence[str] | None = None) -> Counter:
     """``python -m sb3_a2d.experiments run ...``: plan the runs and run them."""
     args = run_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     specs = plan_runs(args)

@@ -22,7 +22,7 @@ import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 from filelock import FileLock, Timeout
 
@@ -151,7 +151,7 @@ def commit_run(partial: Path, folder: Path, result: dict[str, Any]) -> None:
     commit_folder(partial, folder)
 
 
-def read_expert(folder: Path) -> Optional[dict[str, Any]]:
+def read_expert(folder: Path) -> dict[str, Any] | None:
     """The committed expert's record (``expert.json``), or ``None`` if there is no complete one."""
     if not all((folder / name).is_file() for name in EXPERT_FILES):
         return None

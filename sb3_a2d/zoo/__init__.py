@@ -1,5 +1,5 @@
-"""rl-zoo3 glue: A2D and A2DTRPO registered as rl-zoo algorithms, their ``--optimize`` search spaces, and a loader of the
-``zoo_configs/`` YAML entries that reuses rl-zoo's own conversions. Needs the ``zoo`` extra (``pip install
+"""rl-zoo3 glue: A2D and A2DTRPO registered as rl-zoo algorithms, their ``--optimize`` search spaces, and a loader
+of the ``zoo_configs/`` YAML entries that reuses rl-zoo's own conversions. Needs the ``zoo`` extra (``pip install
 "sb3-a2d[zoo]"``)."""
 
 from sb3_a2d.zoo.config import (

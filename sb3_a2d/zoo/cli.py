@@ -22,7 +22,6 @@ import argparse
 import contextlib
 import sys
 from collections.abc import Iterator, Sequence
-from typing import Optional
 
 import gymnasium as gym
 from gymnasium.envs.registration import load_env_creator
@@ -84,7 +83,7 @@ def train_arguments(argv: Sequence[str]) -> list[str]:
     return defaults + argv
 
 
-def train(argv: Optional[Sequence[str]] = None) -> None:
+def train(argv: Sequence[str] | None = None) -> None:
     """Run rl-zoo3's ``train`` with A2D registered (see the module docstring for the changed defaults).
 
     :param argv: Command-line arguments (default: ``sys.argv[1:]``)
@@ -127,7 +126,7 @@ def enjoy_arguments(argv: Sequence[str]) -> list[str]:
     return defaults + argv
 
 
-def enjoy(argv: Optional[Sequence[str]] = None) -> None:
+def enjoy(argv: Sequence[str] | None = None) -> None:
     """Run rl-zoo3's ``enjoy`` with A2D registered: it replays the trainee (an A2D model's ``predict`` acts with it).
 
     :param argv: Command-line arguments (default: ``sys.argv[1:]``)

@@ -8,9 +8,10 @@ import argparse
 import contextlib
 import difflib
 import io
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any
 
 import gymnasium as gym
 import yaml
@@ -34,7 +35,7 @@ def config_folder() -> Path:
     return package_root.parent / "zoo_configs"
 
 
-def default_config_file(algo: str, env_id: str) -> Optional[str]:
+def default_config_file(algo: str, env_id: str) -> str | None:
     """The YAML file used when no ``-conf`` is given.
 
     For this package's algorithms (``a2d``, ``a2d_trpo``, ...): ``zoo_configs/<algo>.yml``. For rl-zoo's own algorithms
@@ -96,14 +97,14 @@ class ZooConfig:
     eval_env_kwargs: dict[str, Any]
     normalize: bool
     normalize_kwargs: dict[str, Any]
-    frame_stack: Optional[int]
-    env_wrapper: Optional[Callable]
-    vec_env_wrapper: Optional[Callable]
+    frame_stack: int | None
+    env_wrapper: Callable | None
+    vec_env_wrapper: Callable | None
     callbacks: list[BaseCallback]
     deterministic_eval: bool
     _manager: Any = field(repr=False, compare=False)
 
-    def make_vec_env(self, n_envs: Optional[int] = None, seed: int = 0, eval_env: bool = False) -> VecEnv:
+    def make_vec_env(self, n_envs: int | None = None, seed: int = 0, eval_env: bool = False) -> VecEnv:
         """The VecEnv exactly as ``train`` builds it (rl-zoo's ``create_envs``): env kwargs, wrappers,
         ``VecNormalize`` (reward normalisation and statistics updates off for evaluation), frame stacking,
         ``VecTransposeImage``; no Monitor log files.
@@ -121,9 +122,9 @@ class ZooConfig:
 def load_zoo_config(
     algo: str,
     env_id: str,
-    config_file: Optional[str] = None,
-    hyperparams: Optional[dict[str, Any]] = None,
-    env_kwargs: Optional[dict[str, Any]] = None,
+    config_file: str | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> ZooConfig:
     """Read the entry of ``env_id`` for ``algo`` exactly as ``python -m sb3_a2d.train`` does, with rl-zoo3's own
     ``ExperimentManager.read_hyperparameters`` and ``_preprocess_hyperparams``.
@@ -191,8 +192,8 @@ def load_zoo_config(
 def load_hyperparameters(
     algo: str,
     env_id: str,
-    config_file: Optional[str] = None,
-    hyperparams: Optional[dict[str, Any]] = None,
+    config_file: str | None = None,
+    hyperparams: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The keyword arguments of the algorithm's constructor for ``env_id``, as ``python -m sb3_a2d.train`` passes
     them: the YAML entry after rl-zoo3's own conversions (``lin_`` schedules of ``learning_rate``/``clip_range``,

@@ -6,7 +6,8 @@ rl-zoo3 has no plugin mechanism: an algorithm exists for ``train``/``enjoy`` onc
 """
 
 import importlib
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import optuna
 import rl_zoo3

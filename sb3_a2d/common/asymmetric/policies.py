@@ -4,7 +4,7 @@ the deployable ones."""
 import copy
 import importlib
 from collections.abc import Sequence
-from typing import Any, Optional, Union
+from typing import Any
 
 import numpy as np
 import torch as th
@@ -19,7 +19,7 @@ from torch import nn
 from sb3_a2d.common.asymmetric.keys import AsymmetricKeys, sub_space
 
 
-def import_class(path_or_class: Union[str, type]) -> type:
+def import_class(path_or_class: str | type) -> type:
     """Resolve ``"package.module.Class"`` to the class (rl-zoo passes classes in YAML files as strings)."""
     if not isinstance(path_or_class, str):
         return path_or_class
@@ -102,7 +102,7 @@ class TraineeQNetwork(nn.Module):
         net_arch: Sequence[int] = (64, 64),
         activation_fn: type[nn.Module] = nn.Tanh,
         features_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
-        features_extractor_kwargs: Optional[dict[str, Any]] = None,
+        features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
     ) -> None:
         super().__init__()
@@ -151,7 +151,7 @@ class A2DPolicy(BasePolicy):
 
     expert: ActorCriticPolicy
     trainee: ActorCriticPolicy
-    trainee_q: Optional[TraineeQNetwork]
+    trainee_q: TraineeQNetwork | None
 
     def __init__(
         self,
@@ -159,10 +159,10 @@ class A2DPolicy(BasePolicy):
         action_space: spaces.Space,
         lr_schedule: Schedule,
         keys: AsymmetricKeys,
-        expert_class: Union[str, type[ActorCriticPolicy]] = MultiInputActorCriticPolicy,
-        trainee_class: Union[str, type[ActorCriticPolicy]] = MultiInputActorCriticPolicy,
-        expert_kwargs: Optional[dict[str, Any]] = None,
-        trainee_kwargs: Optional[dict[str, Any]] = None,
+        expert_class: str | type[ActorCriticPolicy] = MultiInputActorCriticPolicy,
+        trainee_class: str | type[ActorCriticPolicy] = MultiInputActorCriticPolicy,
+        expert_kwargs: dict[str, Any] | None = None,
+        trainee_kwargs: dict[str, Any] | None = None,
         use_q: bool = False,
         q_net_arch: Sequence[int] = (64, 64),
         use_sde: bool = False,
@@ -190,11 +190,11 @@ class A2DPolicy(BasePolicy):
 
     def _build(
         self,
-        policy_class: Union[str, type[ActorCriticPolicy]],
+        policy_class: str | type[ActorCriticPolicy],
         keys: Sequence[str],
         lr_schedule: Schedule,
         shared_kwargs: dict[str, Any],
-        own_kwargs: Optional[dict[str, Any]],
+        own_kwargs: dict[str, Any] | None,
     ) -> ActorCriticPolicy:
         assert isinstance(self.observation_space, spaces.Dict)
         kwargs = {**shared_kwargs, **(own_kwargs or {})}
@@ -230,10 +230,10 @@ class A2DPolicy(BasePolicy):
     def predict_expert(
         self,
         observation: dict[str, np.ndarray],
-        state: Optional[tuple[np.ndarray, ...]] = None,
-        episode_start: Optional[np.ndarray] = None,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
         deterministic: bool = False,
-    ) -> tuple[np.ndarray, Optional[tuple[np.ndarray, ...]]]:
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """``predict`` with the expert (needs the expert's keys), e.g. to evaluate it."""
         return self.expert.predict(self.keys.select(observation, "expert"), state, episode_start, deterministic)
 
@@ -265,8 +265,8 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         lr_schedule: Schedule,
         actor_keys: Sequence[str] = ("image",),
         critic_keys: Sequence[str] = ("state",),
-        critic_features_extractor_class: Union[None, str, type[BaseFeaturesExtractor]] = None,
-        critic_features_extractor_kwargs: Optional[dict[str, Any]] = None,
+        critic_features_extractor_class: str | type[BaseFeaturesExtractor] | None = None,
+        critic_features_extractor_kwargs: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> None:
         if kwargs.pop("share_features_extractor", False):
