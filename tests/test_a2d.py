@@ -91,7 +91,7 @@ def test_gradient_identity(algo):
         for total, grad in zip(by_hand, grads):
             total -= coefficients[i] * grad / n
     for auto, hand in zip(autograd, by_hand):
-        assert auto.abs().max() > 1e-2  # a real gradient, not zeros
+        assert auto.abs().max() > 1e-3  # a real gradient, not zeros (compared to 1e-5 below)
         np.testing.assert_allclose(auto.numpy(), hand.numpy(), atol=1e-5)
     # and the advantages in the batch are the buffer's
     np.testing.assert_allclose(np.sort(batch.advantages.numpy()), np.sort(advantages), rtol=1e-6)

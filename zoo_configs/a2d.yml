@@ -9,6 +9,7 @@
 # `state` (the child's position included), the trainee the 48x48 occluded `image`, in which the child is a 4x4-px
 # square once in sight: 4-px patches for the small CNN. 1024 interactions per iteration as 8 envs x 128 steps
 # (episodes last at most 90 steps). The state holds everything the image shows, so the expert does not read it.
+# gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 as the driving comparison's PPO entries (ppo.yml) have them.
 # The divergence term matters here too: an expert that knows whether a child is there could otherwise learn to
 # speed past the truck when there is none, which the trainee cannot copy.
 a2d_envs/OccludedPedestrianDiscrete-v0: &driving
@@ -17,6 +18,9 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
   expert_keys: [state]
   trainee_keys: [image]
   expert_reads_trainee_keys: false
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
   n_envs: 8
   n_steps: 128
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4)))"

@@ -14,6 +14,9 @@
 # -params trainee_keys:"['compact']"
 # - expert_reads_trainee_keys: false: the state is a one-hot of everything the views show, so reading the image
 #   would only cost the expert a CNN.
+# - gamma 0.995, gae_lambda 0.9 and ent_coef 0.01, the paper's values for these envs (as in ppo.yml): episodes
+#   of up to 100 steps whose only rewards come at the end, and a lambda below 1 that lessens the bias of the
+#   asymmetric gradient (the paper's appendix).
 # - The TRPO update is the paper's for the gridworlds: under the PPO update (a2d.yml's algorithm) the expert
 #   learns to exploit Frozen Lake's hidden ice and the trainee's average of it walks onto the ice, also with the
 #   PPO epochs stopped early at TRPO's KL and with a stronger divergence term (the A2D results page shows the runs).
@@ -24,6 +27,9 @@ a2d_envs/FrozenLake-v0: &gridworld
   expert_keys: [state]
   trainee_keys: [image]
   expert_reads_trainee_keys: false
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
   n_envs: 8
   n_steps: 256
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
