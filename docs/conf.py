@@ -45,7 +45,6 @@ source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 root_doc = "index"
 exclude_patterns = [
     "_build",
-    "README_front_page.md",  # the proposed README front page, not a page of this site
     "Thumbs.db",
     ".DS_Store",
 ]

@@ -22,6 +22,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
+#: The front page: not a page of the site, but its examples and commands are checked as the site's are
+README = ROOT / "README.md"
 
 #: A runnable example: a fence of exactly three backticks and the language ``python``
 _EXAMPLE = re.compile(r"^```python[ \t]*\n(?P<code>.*?)^```[ \t]*$", re.MULTILINE | re.DOTALL)
@@ -59,7 +61,12 @@ class Example(NamedTuple):
 
     @property
     def name(self) -> str:
-        return f"{self.page.relative_to(DOCS)}:{self.line}"
+        return f"{shown(self.page)}:{self.line}"
+
+
+def shown(page: Path) -> str:
+    """How a page is named in messages: relative to ``docs/``, the README by its name."""
+    return page.name if page == README else page.relative_to(DOCS).as_posix()
 
 
 def _load_conf():
@@ -79,14 +86,15 @@ def page_text(page: Path) -> str:
 
 
 def pages() -> list[Path]:
-    """The Markdown sources of the site, and the proposed README front page; without the pages about a name the
-    package does not have (they are not built either)."""
+    """The Markdown sources of the site, and the README; without the pages about a name the package does not have
+    (they are not built either)."""
     left_out = {page for page in CONF.OPTIONAL_PAGES if page in CONF.exclude_patterns}
-    return sorted(
+    site = [
         path
         for path in DOCS.rglob("*.md")
         if "_build" not in path.relative_to(DOCS).parts and path.relative_to(DOCS).as_posix() not in left_out
-    )
+    ]
+    return sorted([*site, README])
 
 
 def examples() -> list[Example]:
@@ -108,7 +116,13 @@ def shrink(code: str) -> str:
 def test_there_are_examples():
     found = examples()
     assert len(found) >= 15, [example.name for example in found]
-    assert {example.page.name for example in found} >= {"quickstart.md", "own_env.md", "a2d.md", "asym_ppo.md"}
+    assert {example.page.name for example in found} >= {
+        "quickstart.md",
+        "own_env.md",
+        "a2d.md",
+        "asym_ppo.md",
+        "README.md",
+    }
 
 
 def test_shrink_reaches_every_budget():
@@ -133,10 +147,10 @@ def test_not_run_blocks_are_few_and_justified():
             line = text.count("\n", 0, match.start())
             before = [previous for previous in lines[:line] if previous.strip()]
             assert before and _NOT_RUN_REASON.match(before[-1].strip()), (
-                f"{page.relative_to(DOCS)}:{line + 1}: a Python block that is not run needs a "
+                f"{shown(page)}:{line + 1}: a Python block that is not run needs a "
                 "'<!-- not run: reason -->' line before it"
             )
-            not_run.append(f"{page.relative_to(DOCS)}:{line + 1}")
+            not_run.append(f"{shown(page)}:{line + 1}")
     assert len(not_run) <= MAX_NOT_RUN, not_run
 
 
@@ -157,7 +171,7 @@ def pages_with_examples() -> list[Path]:
     return sorted({example.page for example in examples()})
 
 
-@pytest.mark.parametrize("page", pages_with_examples(), ids=lambda page: str(page.relative_to(DOCS)))
+@pytest.mark.parametrize("page", pages_with_examples(), ids=shown)
 def test_examples_run(page, tmp_path, monkeypatch):
     """The page's examples, in order, each in a fresh namespace, in one folder (a later example may load what an
     earlier one saved)."""
@@ -232,7 +246,7 @@ def commands(tool_pattern: str) -> list[tuple[str, list[str]]]:
             if re.fullmatch(tool_pattern, match.group("tool")):
                 line = text.count("\n", 0, match.start()) + 1
                 arguments = match.group("args").replace("\\\n", " ").split("`")[0].split()
-                found.append((f"{page.relative_to(DOCS)}:{line}", arguments))
+                found.append((f"{shown(page)}:{line}", arguments))
     return found
 
 
