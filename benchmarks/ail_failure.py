@@ -18,37 +18,15 @@ import argparse
 import json
 import os
 import time
-from collections import deque
 from typing import Any
 
 import numpy as np
 from cloning import clone_into_policy
 from jobs import read_rows, run_jobs
 
+from a2d_envs.gridworlds import shortest_path_actions
+
 TARGETS = {"TigerDoor": (-40.0, 5.5), "FrozenLake": (-20.0, 10.0)}
-
-
-def shortest_path_actions(env: Any) -> dict[tuple[int, int], int]:
-    """The MDP-optimal action in every reachable cell of the current layout of a gridworld (``env.unwrapped``)."""
-    from a2d_envs.gridworlds import MOVES
-
-    blocked = set(env.hazard_cells)
-    distance = {cell: 0 for cell in env.goal_cells}
-    queue = deque(env.goal_cells)
-    while queue:
-        x, y = queue.popleft()
-        for dx, dy in MOVES:
-            previous = (x - dx, y - dy)
-            if not env.walls[previous[1], previous[0]] and previous not in distance and previous not in blocked:
-                distance[previous] = distance[(x, y)] + 1
-                queue.append(previous)
-    actions = {}
-    for (x, y), steps in distance.items():
-        if steps == 0:
-            continue
-        moves = [a for a, (dx, dy) in enumerate(MOVES) if distance.get((x + dx, y + dy), np.inf) == steps - 1]
-        actions[(x, y)] = moves[0]
-    return actions
 
 
 def clone_mdp_expert(

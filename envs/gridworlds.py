@@ -19,6 +19,7 @@ place. Every step costs -2; entering the goal adds +20 and entering the hazard a
 Episodes are truncated after ``max_steps`` steps.
 """
 
+from collections import deque
 from collections.abc import Sequence
 from statistics import NormalDist
 from typing import Any, ClassVar
@@ -53,6 +54,36 @@ BUTTON = (255, 0, 255)
 _PIXEL_LEVELS = np.unique(np.array([FLOOR, WALL, AGENT, GOAL, HAZARD, BUTTON], dtype=np.uint8))
 _NOISE_TABLE_WIDTH = 1 << 16
 _NOISE_TABLES: dict[float, np.ndarray] = {}
+
+
+def shortest_path_actions(env: "GridWorldEnv") -> dict[Cell, int]:
+    """The MDP-optimal action in every cell from which the goal can be reached, in the current layout of ``env``.
+
+    Every step costs the same and entering the goal ends the episode, so the shortest path to a goal cell that
+    avoids the hazard is the MDP optimum: a breadth-first search back from the goal over the env's own walls, goal
+    and hazard cells. Ties go to the lowest action index. This is the omniscient expert that the asymmetric
+    imitation (AIL) of the paper imitates.
+
+    :param env: A gridworld (``env.unwrapped`` of a made env), after ``reset``
+    :return: ``{(x, y): action}`` for every cell but the goal's
+    """
+    blocked = set(env.hazard_cells)
+    distance = {cell: 0 for cell in env.goal_cells}
+    frontier = deque(env.goal_cells)
+    while frontier:
+        x, y = frontier.popleft()
+        for dx, dy in MOVES:
+            previous = (x - dx, y - dy)
+            if not env.walls[previous[1], previous[0]] and previous not in distance and previous not in blocked:
+                distance[previous] = distance[(x, y)] + 1
+                frontier.append(previous)
+    actions = {}
+    for (x, y), steps in distance.items():
+        if steps > 0:
+            actions[(x, y)] = next(
+                action for action, (dx, dy) in enumerate(MOVES) if distance.get((x + dx, y + dy), -1) == steps - 1
+            )
+    return actions
 
 
 def _noise_table(image_noise: float) -> np.ndarray:

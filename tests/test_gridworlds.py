@@ -18,7 +18,7 @@ from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import a2d_envs
-from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL, GridWorldEnv
+from a2d_envs.gridworlds import AGENT, BUTTON, FLOOR, GOAL, HAZARD, WALL, GridWorldEnv, shortest_path_actions
 
 Cell = tuple[int, int]
 
@@ -366,6 +366,18 @@ def test_expert_reaches_mdp_optimum(name):
         assert returns == [12, 12, 12, 8, 8, 8, 12, 12, 12]
     else:
         assert returns == [spec.mdp] * 2  # deterministic given the layout
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_shortest_path_actions_are_the_mdp_expert(name):
+    """The public BFS expert earns exactly what the hand-written expert earns, layout by layout."""
+    env = SPECS[name].env_class(observation_keys=("state", "compact"))
+
+    def shortest_path(obs: dict, t: int) -> int:
+        return shortest_path_actions(env)[env.agent]
+
+    returns = [rollout(env, shortest_path, seed)[0] for seed in layout_seeds(name)]
+    assert returns == returns_per_layout(name, expert_policy(name))
 
 
 @pytest.mark.parametrize("name", ALL)
