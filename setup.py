@@ -16,6 +16,8 @@ extras_plots = ["matplotlib", "pandas"]
 # python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock
 extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm"]
 # ruff (lint and format) and mypy run in .ci/run before the tests; ruff's minor version fixes its formatting
+# The Sphinx site (docs/requirements.txt, which pins the same ranges); its API pages import the zoo and driving parts
+extras_docs = ["sphinx>=9.0,<10", "myst-parser>=5.0,<6", "sphinx-rtd-theme>=3.1,<4"]
 extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard", "ruff>=0.17,<0.18", "mypy>=2.4"]
 
 setup(
@@ -45,8 +47,15 @@ setup(
         "external": extras_external,
         "plots": extras_plots,
         "experiments": extras_experiments,
+        "docs": extras_docs,
         "tests": extras_tests,
-        "all": extras_zoo + extras_driving + extras_external + extras_plots + extras_experiments + extras_tests,
+        "all": extras_zoo
+        + extras_driving
+        + extras_external
+        + extras_plots
+        + extras_experiments
+        + extras_docs
+        + extras_tests,
     },
     classifiers=[
         "License :: OSI Approved :: MIT License",

@@ -301,3 +301,16 @@ def test_runner_commands_name_existing_suites_envs_and_methods():
             except ValueError as error:
                 wrong.append(f"{where}: {error}")
     assert checked >= 5 and not wrong, wrong
+
+
+def test_docs_extra_is_the_requirements_file():
+    """``pip install -e ".[docs]"`` (CI's ``.[all]``) installs what ``docs/requirements.txt`` lists."""
+    listed = {
+        line.strip()
+        for line in (DOCS / "requirements.txt").read_text().splitlines()
+        if line.strip() and not line.startswith("#")
+    }
+    extra = re.search(r"^extras_docs = \[(?P<items>[^\]]*)\]", (ROOT / "setup.py").read_text(), re.MULTILINE)
+    assert extra is not None and set(re.findall(r'"([^"]+)"', extra.group("items"))) == listed
+    assert "extras_docs" in re.search(r'"all": (?P<all>[^,]*(?:\n\s*\+[^,]*)*)', (ROOT / "setup.py").read_text())["all"]
+    assert re.search(r"^python -m sphinx -W --keep-going .* docs ", (ROOT / ".ci" / "run").read_text(), re.MULTILINE)
