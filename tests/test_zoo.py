@@ -13,6 +13,7 @@ import subprocess
 import sys
 import time
 import zipfile
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
@@ -276,7 +277,8 @@ def test_train_and_enjoy_defaults():
     # rl-zoo's default algorithm and env use rl-zoo's own hyperparameters
     assert "--conf-file" not in train_arguments([])
     arguments = enjoy_arguments(["--algo", "a2d", "--env", TIGER_DOOR])
-    assert arguments[:2] == ["--folder", "logs"] and "--no-render" in arguments  # the gridworlds have no human mode
+    # The gridworlds render rgb_array only: Gymnasium shows it in a window (HumanRendering) where pygame is there
+    assert arguments[:2] == ["--folder", "logs"] and ("--no-render" in arguments) == (find_spec("pygame") is None)
     assert "--folder" not in enjoy_arguments(["--algo", "a2d", "-f", "elsewhere", "--no-render"])
 
 

@@ -1,5 +1,6 @@
-"""``python -m sb3_a2d.train`` and ``python -m sb3_a2d.enjoy``: rl-zoo3's own ``train`` and ``enjoy`` with this
-package's algorithms and envs registered, and a few defaults changed (every rl-zoo flag works as documented there).
+"""``python -m sb3_a2d.train``, ``enjoy``, ``record_video``, ``push_to_hub`` and ``load_from_hub``: rl-zoo3's own tools
+with this package's algorithms and envs registered, and a few defaults changed (every rl-zoo flag works as documented
+there).
 
 ``train``, compared with ``python -m rl_zoo3.train``:
 
@@ -14,12 +15,22 @@ package's algorithms and envs registered, and a few defaults changed (every rl-z
 ``enjoy``, compared with ``python -m rl_zoo3.enjoy``:
 
 - ``-f`` defaults to ``logs`` (where ``train`` writes; rl-zoo's default looks for downloadable agents);
-- on envs that cannot render for people (``"human"`` is not among their render modes, as for the gridworlds),
-  ``--no-render`` is implied.
+- rendering is rl-zoo's: unless ``--no-render``, the env is made with ``render_mode="human"``, which Gymnasium
+  gives an env that only renders ``"rgb_array"`` (the gridworlds) by wrapping it in ``HumanRendering`` (a pygame
+  window); only where pygame is missing is ``--no-render`` implied, with a message.
+
+``record_video``, ``push_to_hub`` and ``load_from_hub`` are rl-zoo's scripts unchanged (``--algo`` knows ``a2d``,
+``a2d_trpo`` and ``asym_ppo``, the ``a2d_envs`` ids exist). rl-zoo3 2.9's ``push_to_hub`` imports
+``generate_metadata`` from ``huggingface_sb3``, which the Hub integration it installs (``sb3-team-hf-integration``
+3.2) renamed ``_generate_metadata`` and made return a ``ModelCardData``: :func:`push_to_hub` supplies the old name
+(the same metadata, as the dict rl-zoo writes into the model card) when it is missing.
 """
 
 import argparse
 import contextlib
+import importlib
+import importlib.util
+import runpy
 import sys
 from collections.abc import Iterator, Sequence
 
@@ -31,6 +42,8 @@ from sb3_a2d.zoo.registry import register_zoo_algorithms
 
 TRAIN_PROG = "python -m sb3_a2d.train"
 ENJOY_PROG = "python -m sb3_a2d.enjoy"
+#: rl-zoo's tools that are scripts (their work is under ``if __name__ == "__main__"``), run as such
+ZOO_SCRIPTS = ("record_video", "push_to_hub", "load_from_hub")
 TRAIN_HELP = (
     "rl-zoo3's train with A2D (--algo a2d), A2DTRPO (--algo a2d_trpo) and AsymmetricPPO (--algo asym_ppo)\n"
     "registered, and the a2d_envs ids.\n"
@@ -107,10 +120,14 @@ def train(argv: Sequence[str] | None = None) -> None:
 
 
 def renders_for_people(env_id: str) -> bool:
-    """Whether ``env_id`` supports ``render_mode="human"`` (what rl-zoo's ``enjoy`` asks for unless ``--no-render``)."""
+    """Whether ``gym.make(env_id, render_mode="human")`` shows a window: the env renders ``"human"`` itself, or it
+    renders ``"rgb_array"`` and pygame is there for Gymnasium's ``HumanRendering`` wrapper."""
     entry_point = gym.spec(env_id).entry_point
     env_creator = load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
-    return "human" in getattr(env_creator, "metadata", {}).get("render_modes", [])
+    render_modes = getattr(env_creator, "metadata", {}).get("render_modes", [])
+    if "human" in render_modes:
+        return True
+    return "rgb_array" in render_modes and importlib.util.find_spec("pygame") is not None
 
 
 def enjoy_arguments(argv: Sequence[str]) -> list[str]:
@@ -121,7 +138,10 @@ def enjoy_arguments(argv: Sequence[str]) -> list[str]:
         defaults += ["--folder", "logs"]
     env_id = _peek(argv, ["--env"], "CartPole-v1")
     if "--no-render" not in argv and env_id in gym.registry and not renders_for_people(env_id):
-        print(f"{env_id} cannot render for people (no 'human' render mode): replaying with --no-render.")
+        print(
+            f"{env_id} cannot render for people (no 'human' render mode, and no pygame for an 'rgb_array' one): "
+            "replaying with --no-render."
+        )
         defaults.append("--no-render")
     return defaults + argv
 
@@ -137,3 +157,76 @@ def enjoy(argv: Sequence[str] | None = None) -> None:
     arguments = enjoy_arguments(sys.argv[1:] if argv is None else argv)
     with _command_line(ENJOY_PROG, arguments):
         rl_zoo3.enjoy.enjoy()
+
+
+def _supply_generate_metadata() -> None:
+    """Give ``huggingface_sb3.push_to_hub`` the ``generate_metadata`` that rl-zoo3's ``push_to_hub`` imports, where
+    the installed Hub integration only has its successor ``_generate_metadata`` (same arguments, a ``ModelCardData``).
+
+    :raises ImportError: If neither exists (naming the package to install)
+    """
+    try:
+        # By module name: the package's __init__ binds huggingface_sb3.push_to_hub to the function of that name
+        hub = importlib.import_module("huggingface_sb3.push_to_hub")
+    except ImportError as error:
+        raise ImportError(
+            "python -m sb3_a2d.push_to_hub needs huggingface_sb3, which rl-zoo3 installs "
+            "(pip install 'sb3-team-hf-integration>=3.2' or pip install -e '.[zoo]')."
+        ) from error
+    if hasattr(hub, "generate_metadata"):
+        return
+    successor = getattr(hub, "_generate_metadata", None)
+    if successor is None:
+        raise ImportError(
+            "rl-zoo3's push_to_hub needs huggingface_sb3.push_to_hub.generate_metadata (or _generate_metadata), "
+            f"which the installed huggingface_sb3 ({hub.__file__}) has neither of: install "
+            "'sb3-team-hf-integration==3.2', the version rl-zoo3 2.9 is tested with."
+        )
+
+    def generate_metadata(model_name: str, env_id: str, mean_reward: float, std_reward: float) -> dict:
+        # rl-zoo writes the result with huggingface_hub's metadata_save, which takes a dict
+        return successor(model_name, env_id, mean_reward, std_reward).to_dict()
+
+    hub.generate_metadata = generate_metadata  # type: ignore[attr-defined]
+
+
+def run_zoo_script(name: str, argv: Sequence[str] | None = None) -> None:
+    """Run rl-zoo3's script ``rl_zoo3.<name>`` (one of :data:`ZOO_SCRIPTS`) as ``python -m`` would, with this
+    package's algorithms and envs registered first.
+
+    :param name: ``"record_video"``, ``"push_to_hub"`` or ``"load_from_hub"``
+    :param argv: Command-line arguments (default: ``sys.argv[1:]``)
+    """
+    if name not in ZOO_SCRIPTS:
+        raise ValueError(f"{name!r} is not one of rl-zoo's scripts this package wraps: {ZOO_SCRIPTS}")
+    register_zoo_algorithms()
+    if name == "push_to_hub":
+        _supply_generate_metadata()
+    with _command_line(f"python -m sb3_a2d.{name}", sys.argv[1:] if argv is None else argv):
+        # The scripts build their --algo choices from rl_zoo3.ALGOS when they run, so after the registration
+        runpy.run_module(f"rl_zoo3.{name}", run_name="__main__")
+
+
+def record_video(argv: Sequence[str] | None = None) -> None:
+    """rl-zoo3's ``record_video`` with A2D registered: an MP4 of the trainee (an A2D model's ``predict`` acts with it).
+
+    :param argv: Command-line arguments (default: ``sys.argv[1:]``)
+    """
+    run_zoo_script("record_video", argv)
+
+
+def push_to_hub(argv: Sequence[str] | None = None) -> None:
+    """rl-zoo3's ``push_to_hub`` with A2D registered: evaluate, record and upload a trained model to the Hugging Face
+    Hub.
+
+    :param argv: Command-line arguments (default: ``sys.argv[1:]``)
+    """
+    run_zoo_script("push_to_hub", argv)
+
+
+def load_from_hub(argv: Sequence[str] | None = None) -> None:
+    """rl-zoo3's ``load_from_hub`` with A2D registered: download a shared model into a log folder.
+
+    :param argv: Command-line arguments (default: ``sys.argv[1:]``)
+    """
+    run_zoo_script("load_from_hub", argv)
