@@ -12,7 +12,10 @@ with open("README.md", encoding="utf-8") as file_handler:
 extras_zoo = ["rl-zoo3>=2.9", "optuna>=3.0", "requests", "tensorboard"]
 extras_driving = ["highway-env>=1.10"]
 extras_external = ["minigrid>=3.0"]
-extras_plots = ["matplotlib", "pandas"]
+# The report's figures (matplotlib, pandas); rl_zoo3.plots (seaborn, scipy; rl-zoo3 itself comes with the zoo extra)
+# and the aggregate figure (rliable, imported lazily). pandas < 3 as rl-zoo3's own plots extra has it: rliable pins
+# arch < 8, and arch 7 does not import with pandas 3
+extras_plots = ["matplotlib", "pandas>=2.2,<3", "seaborn", "scipy>=1.10", "rliable>=1.2"]
 # python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock
 extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm"]
 # ruff (lint and format) and mypy run in .ci/run before the tests; ruff's minor version fixes its formatting

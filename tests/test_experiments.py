@@ -156,7 +156,7 @@ def test_table_states_the_papers_claim(env, folder, claim):
             "beta_dcay to a2d_compact.*check the name",
         ),
         (["report", "--results", "/nonexistent"], "No runs under /nonexistent"),
-        (["train"], "expected run or report, got train"),
+        (["train"], "expected run, report or zoo-view, got train"),
     ],
 )
 def test_bad_command_line(argv, message):

@@ -2,7 +2,8 @@
 
 Layout of a results root (``--out``)::
 
-    <out>/<env>/<method>[@key=value...]/seed_<n>/          a finished run: progress.csv and result.json
+    <out>/<env>/<method>[@key=value...]/seed_<n>/          a finished run: progress.csv and result.json (and the
+                                                           same evaluations for rl-zoo and TensorBoard: zoo_logs)
     <out>/<env>/<method>[@key=value...]/seed_<n>.partial/  the attempt in progress (or one a kill cut short)
     <out>/<env>/<method>[@key=value...]/seed_<n>.lock      held by the process training the run
     <out>/<env>/rl_mdp/seed_<n>.expert/                    the RL (MDP) expert other methods start from
@@ -146,7 +147,12 @@ def commit_run(partial: Path, folder: Path, result: dict[str, Any]) -> None:
     :param folder: The run folder
     :param result: The run's result; ``progress`` (its progress file's digest) is added
     """
+    from sb3_a2d.experiments.zoo_logs import write_run_logs, zoo_env_name
+
     result["progress"] = file_digest(partial / PROGRESS_FILE)
+    # The same evaluations for rl-zoo's plots and TensorBoard, committed with the run (a few kB)
+    env = result.get("spec", {}).get("env", "")
+    write_run_logs(partial, env_id=zoo_env_name(env).replace("-", "/", 1) if env else "")
     write_json(partial / RESULT_FILE, result)
     commit_folder(partial, folder)
 
