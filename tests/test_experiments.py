@@ -1,6 +1,7 @@
 """The experiment runner end to end on tiny budgets, its families' data, the reports, cloning and evaluation."""
 
 import csv
+import importlib.util
 import json
 import shutil
 
@@ -293,7 +294,8 @@ def _fake_run(out, env, method, seed, final, rows, overrides=()):
     return folder
 
 
-def test_external_report_table(tmp_path):
+def test_external_report_table(tmp_path, monkeypatch):
+    monkeypatch.setattr("sb3_a2d.experiments.aggregate.BOOTSTRAP_REPS", 200)  # the aggregate's numbers are exact here
     out = tmp_path / "results"
     env = "CartPole-HiddenVelocity"
     for seed, (a2d, ppo) in enumerate([(500.0, 100.0), (400.0, 200.0), (450.0, 150.0)]):
@@ -307,6 +309,10 @@ def test_external_report_table(tmp_path):
     assert "| A2D | 3 | 450.00 [425.00, 475.00] | 500.00, 400.00, 450.00 | 4,096 | 3/3 | — |" in table
     assert "| PPO (view) | 3 | 150.00 [125.00, 175.00] | 100.00, 200.00, 150.00 | — | 0/3 | — |" in table
     assert "A2D − PPO (view), medians: +0.600 of the return range." in table  # (450 - 150) / 500
+    if importlib.util.find_spec("rliable") is not None:
+        # The aggregate, normalised by CartPole's return range (0, 500): A2D's IQM over 3 runs is the middle one
+        assert (tmp_path / "report" / "external_aggregate.png").is_file()
+        assert "| A2D | 0.90 |" in table and "| PPO (view) | 0.30 |" in table
 
 
 def test_clone_fits_a_rule():

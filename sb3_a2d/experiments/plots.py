@@ -48,6 +48,16 @@ def optima(env: str) -> dict[str, float]:
     return {"mdp": unwrapped.mdp_optimum, "pomdp": unwrapped.pomdp_optimum, "blind": unwrapped.blind_imitation_return}
 
 
+def gridworld_normaliser(env: str) -> tuple[float, float] | None:
+    """The returns a gridworld's normalised score maps to 0 and 1 (blind imitation, MDP optimum), or ``None`` for
+    an env without both."""
+    if env not in ENVS:
+        return None
+    unwrapped = gym.make(ENVS[env]).unwrapped
+    blind, mdp = getattr(unwrapped, "blind_imitation_return", None), getattr(unwrapped, "mdp_optimum", None)
+    return None if blind is None or mdp is None else (float(blind), float(mdp))
+
+
 def group_runs(runs: list[dict[str, Any]]) -> Runs:
     """``(env, method folder) -> [run, ...]`` from a list of runs."""
     grouped: Runs = defaultdict(list)
@@ -225,8 +235,18 @@ def write_report(runs: Runs, out: Path, command: str) -> list[Path]:
     :param command: The command that wrote it, quoted in the table's header
     :return: the files written
     """
+    from sb3_a2d.experiments.aggregate import write_aggregate
+
     envs = sorted({env for env, _ in runs})
     figures = [plot_env(env, runs, out) for env in envs]
+    aggregate_files, aggregate_lines = write_aggregate(
+        [run for method_runs in runs.values() for run in method_runs],
+        gridworld_normaliser,
+        out,
+        "gridworld",
+        labels={folder: label_of(folder) for _, folder in runs},
+        normalisation="Normalised per env: 0 is the return of imitating the MDP expert blindly, 1 the MDP optimum.",
+    )
     total = sum(run["result"]["wall_clock_s"] for method_runs in runs.values() for run in method_runs if run["result"])
     stale = sum(stale_count(method_runs) for method_runs in runs.values())
     text = [
@@ -254,7 +274,8 @@ def write_report(runs: Runs, out: Path, command: str) -> list[Path]:
         "",
         *[f"![{figure.stem}]({figure.name})" for figure in figures],
         "",
+        *aggregate_lines,
     ]
     out.mkdir(parents=True, exist_ok=True)
     (out / "gridworld.md").write_text("\n".join(text))
-    return [*figures, out / "gridworld.md"]
+    return [*figures, *aggregate_files, out / "gridworld.md"]

@@ -271,6 +271,20 @@ def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, co
         figure = plot_curves(env, groups, labels, out / f"{family.name}_{env}.png", family.envs[env].return_range)
         lines += [f"![{figure.stem}]({figure.name})", ""]
         files.append(figure)
+    if family.final_evaluation == "returns":
+        from sb3_a2d.experiments.aggregate import write_aggregate
+
+        aggregate_files, aggregate_lines = write_aggregate(
+            runs,
+            lambda env: family.envs[env].return_range if env in family.envs else None,
+            out,
+            family.name,
+            labels={run["method_folder"]: _label(family, run["method_folder"]) for run in runs},
+            metric=family.report_metric,
+            normalisation="Normalised per env by its return range: 0 its lowest return, 1 its highest.",
+        )
+        files += aggregate_files
+        lines += aggregate_lines
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{family.name}.md").write_text("\n".join(lines))
     return [*files, out / f"{family.name}.md"]
