@@ -16,8 +16,9 @@ extras_external = ["minigrid>=3.0"]
 # and the aggregate figure (rliable, imported lazily). pandas < 3 as rl-zoo3's own plots extra has it: rliable pins
 # arch < 8, and arch 7 does not import with pandas 3
 extras_plots = ["matplotlib", "pandas>=2.2,<3", "seaborn", "scipy>=1.10", "rliable>=1.2"]
-# python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock
-extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm"]
+# python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock; --backend
+# submitit hands runs to SLURM (or local subprocesses)
+extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm", "submitit>=1.5"]
 # ruff (lint and format) and mypy run in .ci/run before the tests; ruff's minor version fixes its formatting
 # The Sphinx site (docs/requirements.txt, which pins the same ranges); its API pages import the zoo and driving parts
 extras_docs = ["sphinx>=9.0,<10", "myst-parser>=5.0,<6", "sphinx-rtd-theme>=3.1,<4"]

@@ -2,13 +2,17 @@
 
 A backend takes a function and its arguments and returns a handle with ``done()`` and ``result()`` (a
 :class:`concurrent.futures.Future` here; a cluster executor's job handle has the same two methods), and hands
-back the progress reports that runs send through :func:`report_progress`. Two backends exist:
+back the progress reports that runs send through :func:`report_progress`. Three backends exist:
 
 - :class:`InProcessBackend`: runs each call at once, in this process;
 - :class:`LocalProcessBackend`: a pool of spawned worker processes that die with the process that started them,
   however it dies (``SIGKILL`` included): on Linux the kernel kills them (``PR_SET_PDEATHSIG``), and everywhere
   a thread in each worker watches the parent's pid. Progress comes back through a ``multiprocessing`` queue
   handed to the workers when they start (no ``Manager`` server process, which would outlive a killed parent).
+- :class:`SubmititBackend`: each call is a `submitit <https://github.com/facebookincubator/submitit>`_ job:
+  SLURM on a cluster, submitit's local executor (subprocesses) or its debug executor (this process) elsewhere.
+  Jobs outlive the command (a cluster's queue holds them); the run folder's lock and commit make that safe: a
+  command started again waits for the runs still held by jobs instead of training them twice.
 """
 
 import ctypes
@@ -177,6 +181,59 @@ class LocalProcessBackend:
         self._queue.join_thread()
 
 
-def make_backend(workers: int) -> Backend:
-    """The backend for ``--workers``: this process for 1, a local pool otherwise."""
+class SubmititBackend:
+    """Every call a submitit job, at most ``workers`` queued or running at once.
+
+    The results root must be on a filesystem the jobs share with the command (a cluster's shared home or scratch):
+    runs lock and commit their folders there as on one machine, so resumability and provenance are the same.
+
+    :param folder: Where submitit keeps its job files (pickled calls, logs, results); on the shared filesystem
+    :param workers: Jobs at once
+    :param cluster: ``None`` (SLURM where ``sbatch`` exists, else local), ``"slurm"``, ``"local"`` (subprocesses
+        on this machine) or ``"debug"`` (in this process, for tests)
+    :param parameters: submitit's executor parameters, e.g. ``timeout_min``, ``cpus_per_task``, ``gpus_per_node``,
+        ``mem_gb``, ``slurm_partition``, ``slurm_additional_parameters``
+    """
+
+    def __init__(self, folder: str | os.PathLike, workers: int, cluster: str | None = None, **parameters: Any):
+        try:
+            import submitit
+        except ImportError as error:
+            raise ImportError(
+                "--backend submitit needs submitit: pip install -e '.[experiments]' (or pip install submitit)"
+            ) from error
+        self.workers = workers
+        self.executor = submitit.AutoExecutor(folder=folder, cluster=cluster)
+        # One torch thread per run, as the local workers have (see sb3_a2d.experiments.runner.train)
+        self.executor.update_parameters(**{"cpus_per_task": 1, "timeout_min": 24 * 60, **parameters})
+        self._jobs: list[Any] = []
+
+    def submit(self, function: Callable[..., Any], *args: Any) -> Any:
+        job = self.executor.submit(function, *args)
+        self._jobs.append(job)
+        return job
+
+    def progress(self) -> list[tuple[str, int]]:
+        return []  # jobs report nothing while they run: the progress bar moves as they finish
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            # Jobs of a cut-short command stop (their attempts are redone by the next command)
+            for job in self._jobs:
+                if not job.done():
+                    job.cancel(check=False)
+        self._jobs = []
+
+
+def make_backend(
+    workers: int, backend: str = "local", folder: str | os.PathLike | None = None, **parameters: Any
+) -> Backend:
+    """The backend for the command line: ``local`` is this process for ``--workers 1`` and a local pool otherwise;
+    ``submitit`` is :class:`SubmititBackend` with ``folder`` and ``parameters`` (its ``cluster`` among them)."""
+    if backend == "submitit":
+        if folder is None:
+            raise ValueError("the submitit backend needs a folder for its job files (--submitit-folder)")
+        return SubmititBackend(folder, workers, **parameters)
+    if backend != "local":
+        raise ValueError(f"unknown backend {backend!r}: local or submitit")
     return InProcessBackend() if workers == 1 else LocalProcessBackend(workers)

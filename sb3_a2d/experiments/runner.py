@@ -22,6 +22,7 @@ import functools
 import hashlib
 import inspect
 import json
+import re
 import sys
 import time
 from collections import Counter
@@ -54,6 +55,8 @@ PROGRESS_COLUMNS = (
     "beta",
     "wall_clock_s",
 )
+#: The PyTorch devices a run may ask for
+DEVICE = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
 #: Evaluation envs of a run (seeded ``10_000 + seed``, apart from the training envs)
 EVAL_N_ENVS = 16
 #: Seconds between two looks of the scheduler at its runs
@@ -80,6 +83,8 @@ class RunSpec:
     :param pretrain_samples: Pre-Enc's interactions of the expert for its encoder's data
     :param pretrain_epochs: Pre-Enc's encoder epochs
     :param suite: The family (``--suite``)
+    :param device: PyTorch device the run trains on (``--device``: ``cpu``, ``cuda``, ``cuda:<n>``, ``auto``);
+        recorded in the run's spec, not among the settings a finished run must match
     """
 
     env: str
@@ -96,6 +101,7 @@ class RunSpec:
     pretrain_samples: int = 10_000
     pretrain_epochs: int = 100
     suite: str = "gridworld"
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         # A run with no interactions or no evaluation would be committed as a finished run that means nothing
@@ -112,6 +118,8 @@ class RunSpec:
         refused = {name: value for name, value in positive.items() if not isinstance(value, int) or value < 1}
         if self.seed < 0:
             refused["seed"] = self.seed
+        if not DEVICE.fullmatch(self.device):
+            raise ValueError(f"RunSpec: device {self.device!r} is not cpu, cuda, cuda:<n>, mps or auto")
         if refused:
             listed = ", ".join(f"{name}={value!r}" for name, value in refused.items())
             raise ValueError(f"RunSpec needs positive integers (a seed of at least 0), got {listed}")
@@ -496,7 +504,7 @@ def build_model(
         extra.update({f"clone_{name}": value for name, value in scores.items()})
         run_arguments["expert"] = expert
     model = rl_zoo3.ALGOS[resolved.algo](
-        env=env, seed=spec.seed, device="cpu", verbose=0, **{**resolved.hyperparams, **run_arguments}
+        env=env, seed=spec.seed, device=spec.device, verbose=0, **{**resolved.hyperparams, **run_arguments}
     )
     recorded = jsonable(run_arguments)
     if method.expert == "privileged_driver":
@@ -519,7 +527,7 @@ def pretrain_encoder(spec: RunSpec, config: Any, env: Any, partial: Path) -> tup
 
     from sb3_a2d.experiments.pre_enc import collect_expert_data, pretrain_state_encoder
 
-    expert = PPO.load(spec.expert_folder / "expert.zip", device="cpu")
+    expert = PPO.load(spec.expert_folder / "expert.zip", device=spec.device)
 
     def predict(observation: dict, deterministic: bool) -> np.ndarray:
         return expert.predict({"state": observation["state"]}, deterministic=deterministic)[0]
@@ -984,7 +992,52 @@ def run_parser() -> argparse.ArgumentParser:
         type=_bounded_int(1, "pass Pre-Enc's encoder epochs, e.g. --pretrain-epochs 100"),
         default=100,
     )
+    parser.add_argument(
+        "--device",
+        default="cpu",
+        help="PyTorch device of every run: cpu (default: these networks are small), cuda, cuda:<n> or auto",
+    )
+    execution = parser.add_argument_group(
+        "where runs execute",
+        "--backend submitit hands each run to submitit as a job: SLURM where sbatch exists, else local subprocesses. "
+        "--out and --submitit-folder must then be on a filesystem the jobs share; --workers is the jobs at once.",
+    )
+    execution.add_argument("--backend", choices=["local", "submitit"], default="local", help="default: local")
+    execution.add_argument("--submitit-folder", type=Path, default=None, help="job files (default: <out>/.submitit)")
+    execution.add_argument(
+        "--submitit-cluster", choices=["slurm", "local", "debug"], default=None, help="default: SLURM if available"
+    )
+    execution.add_argument("--slurm-partition", default=None)
+    execution.add_argument("--timeout-min", type=_bounded_int(1, "pass minutes, e.g. --timeout-min 600"), default=None)
+    execution.add_argument("--cpus-per-task", type=_bounded_int(1, "e.g. --cpus-per-task 2"), default=None)
+    execution.add_argument("--gpus-per-node", type=_bounded_int(0, "e.g. --gpus-per-node 1"), default=None)
+    execution.add_argument("--mem-gb", type=_bounded_int(1, "e.g. --mem-gb 8"), default=None)
+    execution.add_argument(
+        "--slurm-additional",
+        nargs="*",
+        default=[],
+        metavar="KEY=VALUE",
+        help="more sbatch options, e.g. account=myproject qos=normal",
+    )
     return parser
+
+
+def backend_of(args: argparse.Namespace, out: str) -> Backend:
+    """The backend ``--backend`` and its options ask for."""
+    if args.backend == "local":
+        return make_backend(args.workers)
+    parameters: dict[str, Any] = {
+        name: getattr(args, name)
+        for name in ("timeout_min", "cpus_per_task", "gpus_per_node", "mem_gb", "slurm_partition")
+        if getattr(args, name) is not None
+    }
+    extra = dict(pair.split("=", 1) for pair in args.slurm_additional if "=" in pair)
+    if len(extra) != len(args.slurm_additional):
+        raise SystemExit(f"--slurm-additional expects key=value pairs, got {args.slurm_additional}")
+    if extra:
+        parameters["slurm_additional_parameters"] = extra
+    folder = args.submitit_folder if args.submitit_folder is not None else Path(out) / ".submitit"
+    return make_backend(args.workers, "submitit", folder, cluster=args.submitit_cluster, **parameters)
 
 
 def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
@@ -1024,6 +1077,7 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
         pretrain_samples=args.pretrain_samples,
         pretrain_epochs=args.pretrain_epochs,
         suite=family.name,
+        device=args.device,
     )
     return [
         RunSpec(env, method, seed, budgets[env], overrides=overrides if method != "rl_mdp" else (), **settings)
@@ -1037,7 +1091,9 @@ def main(argv: Sequence[str] | None = None) -> Counter:
     """``python -m sb3_a2d.experiments run ...``: plan the runs and run them."""
     args = run_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     specs = plan_runs(args)
-    counts = run_all(specs, args.workers)
+    # The local backend is made by run_all, only when a run is left to train (it starts processes)
+    backend = backend_of(args, specs[0].out) if specs and args.backend != "local" else None
+    counts = run_all(specs, args.workers, backend)
     out = specs[0].out if specs else args.out
     print(
         f"{len(specs)} run(s) in {out}: trained {counts['trained']}, {counts['skipped']} finished before, "
