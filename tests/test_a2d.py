@@ -229,6 +229,8 @@ def test_trpo_trust_region_is_target_kl(target_kl):
     # KL(new || old), sb3-contrib TRPO's measure of the step
     kl = (after * (after.log() - before.log())).sum(-1).mean().item()
     assert 0.25 * target_kl < kl < target_kl
+    # SB3's logger reads a missing key as 0.0: check it is there before checking its value
+    assert {"train/is_line_search_success", "train/kl_divergence_loss"} <= model.logger.name_to_value.keys()
     assert model.logger.name_to_value["train/is_line_search_success"] == 1.0
     assert model.logger.name_to_value["train/kl_divergence_loss"] == pytest.approx(kl, rel=1e-3)
 
@@ -242,6 +244,7 @@ def test_ppo_stops_early_on_target_kl():
         sharpen(model.expert)
         fresh_rollout(model)
         model.train()
+        assert "train/approx_kl" in model.logger.name_to_value
         return model._n_updates, len(model._trainee_value_losses), model.logger.name_to_value["train/approx_kl"]
 
     assert updates(None)[:2] == (5, 5 * 2)  # 5 epochs of 2 minibatches
@@ -441,6 +444,7 @@ def test_beta_logged_per_iteration():
     model.learn(2 * 64)
     assert model.beta == 0.25
     logged = model.logger.name_to_value
+    assert "a2d/beta" in logged
     assert logged["a2d/beta"] == 0.5  # the beta of the last iteration
     for key in (
         "a2d/divergence",
@@ -453,7 +457,7 @@ def test_beta_logged_per_iteration():
         "train/approx_kl",
         "train/clip_fraction",
     ):
-        assert np.isfinite(logged[key]), key
+        assert key in logged and np.isfinite(logged[key]), key
     assert logged["a2d/divergence"] == pytest.approx(model.divergence_on_buffer(), rel=1e-6)
     assert "train/divergence" in logged and logged["train/divergence"] > 0  # F on the rollout, in the expert's loss
 
@@ -462,6 +466,7 @@ def test_entropy_coefficient_decays():
     model = A2D("MultiInputPolicy", tiger_door(), ent_coef="lin_0.01", seed=0, **COMPACT)
     model.learn(4 * 64)
     # the last update runs once the whole budget is spent: no entropy bonus left
+    assert "train/ent_coef" in model.logger.name_to_value
     assert model.logger.name_to_value["train/ent_coef"] == 0.0
     model._current_progress_remaining = 0.25
     assert model._current_ent_coef() == pytest.approx(0.0025)
@@ -682,7 +687,7 @@ def test_bad_input():
     with pytest.raises(ValueError, match="Discrete and Box"):
         A2D("MultiInputPolicy", TargetReachEnv("multidiscrete"), trainee_keys=("obs",))
     for beta in (1.5, -0.1):
-        with pytest.raises(ValueError, match="beta must lie in"):
+        with pytest.raises(ValueError, match=f"beta={beta} is not accepted; pass a number in \\[0.0, 1.0\\]"):
             A2D("MultiInputPolicy", env, beta=beta, **COMPACT)
     with pytest.raises(ValueError, match="beta_decay"):
         A2D("MultiInputPolicy", env, beta_decay=1.2, **COMPACT)
@@ -690,7 +695,7 @@ def test_bad_input():
         A2D("MultiInputPolicy", env, use_sde=True, **COMPACT)
     with pytest.raises(ValueError, match="'lin_<value>'"):
         A2D("MultiInputPolicy", env, ent_coef="exp_0.1", **COMPACT)
-    with pytest.raises(ValueError, match="expert_divergence_coef must be >= 0"):
+    with pytest.raises(ValueError, match=r"expert_divergence_coef=-1\.0 is not accepted"):
         A2D("MultiInputPolicy", env, expert_divergence_coef=-1.0, **COMPACT)
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
         A2D("MultiInputPolicy", env, trainee_keys=("compact",), n_steps=64, batch_size=48)
@@ -728,7 +733,7 @@ def test_each_class_refuses_the_others_arguments(algo, name, value, fix):
 
 
 def test_trpo_bad_input():
-    with pytest.raises(ValueError, match="target_kl, the trust region of the TRPO step, must be > 0"):
+    with pytest.raises(ValueError, match=r"target_kl=0\.0 is not accepted.*trust region"):
         A2DTRPO("MultiInputPolicy", tiger_door(), target_kl=0.0, **SMALL[A2DTRPO])
 
 
@@ -803,8 +808,11 @@ def test_eval_callback_records_before_dump(tmp_path):
     rows = log.dropna(subset=["eval/expert_return"])
     assert len(rows) == 2
     np.testing.assert_allclose(rows["eval/trainee_return"], rows["eval/mean_reward"], rtol=1e-6)
-    # the gap is recorded after EvalCallback's dump, so it reaches the log with the next dump
-    assert log["eval/return_gap"].notna().sum() >= 1
+    # each row's gap is that evaluation's own: expert minus trainee of the same row
+    assert rows["eval/return_gap"].notna().all()
+    np.testing.assert_allclose(
+        rows["eval/return_gap"], rows["eval/expert_return"] - rows["eval/mean_reward"], rtol=1e-5, atol=1e-6
+    )
 
 
 def test_policy_kwargs_shared_and_per_policy():

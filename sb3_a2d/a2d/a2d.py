@@ -15,6 +15,7 @@ from sb3_a2d.a2d.policies import MultiInputPolicy
 from sb3_a2d.common.a2d_algorithm import A2DAlgorithm, latent_and_value
 from sb3_a2d.common.asymmetric.policies import A2DPolicy
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+from sb3_a2d.common.validation import Rule, positive, positive_int
 
 SelfA2D = TypeVar("SelfA2D", bound="A2D")
 
@@ -49,6 +50,12 @@ class A2D(A2DAlgorithm):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
+    argument_rules: ClassVar[tuple[Rule, ...]] = (
+        *A2DAlgorithm.argument_rules,
+        positive_int("n_epochs", "epochs of the expert's and the value functions' updates per iteration"),
+        positive("clip_range", "PPO's clipping parameter", schedule=True),
+        positive("target_kl", "PPO's early stop; None: no early stop", optional=True),
+    )
     refused_arguments: ClassVar[dict[str, str]] = {
         **{
             name: f"it is an argument of A2DTRPO, the TRPO expert update: use sb3_a2d.A2DTRPO(..., {name}=...)."
@@ -92,6 +99,7 @@ class A2D(A2DAlgorithm):
         max_grad_norm: float = 0.5,
         target_kl: float | None = None,
         q_learning_rate: float = 3e-4,
+        check_finite: bool = True,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
@@ -131,6 +139,7 @@ class A2D(A2DAlgorithm):
             vf_coef=vf_coef,
             max_grad_norm=max_grad_norm,
             q_learning_rate=q_learning_rate,
+            check_finite=check_finite,
             use_sde=use_sde,
             sde_sample_freq=sde_sample_freq,
             stats_window_size=stats_window_size,

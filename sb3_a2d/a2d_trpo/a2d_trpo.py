@@ -16,6 +16,7 @@ from sb3_a2d.a2d_trpo.policies import MultiInputPolicy
 from sb3_a2d.common.a2d_algorithm import A2DAlgorithm
 from sb3_a2d.common.asymmetric.policies import A2DPolicy, actor_parameters
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+from sb3_a2d.common.validation import Rule, non_negative, positive, positive_int
 
 SelfA2DTRPO = TypeVar("SelfA2DTRPO", bound="A2DTRPO")
 
@@ -62,6 +63,15 @@ class A2DTRPO(A2DAlgorithm):
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
+    argument_rules: ClassVar[tuple[Rule, ...]] = (
+        *A2DAlgorithm.argument_rules,
+        positive("target_kl", "the trust region of the TRPO step"),
+        positive_int("n_critic_updates", "epochs of the value functions' updates per iteration"),
+        positive_int("cg_max_steps", "steps of the conjugate gradient solver"),
+        non_negative("cg_damping", "the damping of the Fisher-vector product"),
+        Rule("line_search_shrinking_factor", "float", low=0.0, high=1.0, low_open=True, why="the step shrinks by it"),
+        positive_int("line_search_max_iter", "steps of the line search"),
+    )
     refused_arguments: ClassVar[dict[str, str]] = {
         "n_epochs": "it is PPO's number of epochs, an argument of A2D (sb3_a2d.A2D, the PPO expert update); "
         "A2DTRPO fits its value functions for n_critic_updates epochs: use A2DTRPO(..., n_critic_updates=...).",
@@ -109,6 +119,7 @@ class A2DTRPO(A2DAlgorithm):
         ent_coef: float | str | Schedule = 0.0,
         max_grad_norm: float = 0.5,
         q_learning_rate: float = 3e-4,
+        check_finite: bool = True,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
@@ -148,6 +159,7 @@ class A2DTRPO(A2DAlgorithm):
             vf_coef=0.0,  # the value functions are fitted on their own
             max_grad_norm=max_grad_norm,
             q_learning_rate=q_learning_rate,
+            check_finite=check_finite,
             use_sde=use_sde,
             sde_sample_freq=sde_sample_freq,
             stats_window_size=stats_window_size,
@@ -166,11 +178,6 @@ class A2DTRPO(A2DAlgorithm):
         self.line_search_max_iter = line_search_max_iter
         if _init_setup_model:
             self._setup_model()
-
-    def _validate(self) -> None:
-        super()._validate()
-        if not self.target_kl > 0.0:
-            raise ValueError(f"target_kl, the trust region of the TRPO step, must be > 0, got {self.target_kl}.")
 
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """TRPO's surrogate of the A2D gradient: -w A r, with r = pi_theta / pi_theta_old. At beta = 1, w = 1 and this
@@ -274,6 +281,7 @@ class A2DTRPO(A2DAlgorithm):
         if accepted.divergence is not None:
             self.logger.record("train/divergence", accepted.divergence.item())
         self.logger.record("train/entropy_loss", -current.entropy.item())
+        self.logger.record("train/ent_coef", ent_coef)
         self.logger.record("train/expert_value_loss", np.mean(value_losses))
 
     @staticmethod

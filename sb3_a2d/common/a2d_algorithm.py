@@ -6,7 +6,10 @@ the importance weights, the divergence term, the beta schedule, expert loading a
 """
 
 import copy
+import json
+import pathlib
 import warnings
+import zipfile
 from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
 
@@ -33,6 +36,15 @@ from sb3_a2d.common.asymmetric.policies import (
     distribution_from_params,
 )
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+from sb3_a2d.common.validation import (
+    A2D_RULES,
+    Rule,
+    check_arguments,
+    check_arguments_given,
+    checked_beta,
+    key_tuple,
+    optional_key_tuple,
+)
 
 SelfA2DAlgorithm = TypeVar("SelfA2DAlgorithm", bound="A2DAlgorithm")
 
@@ -112,9 +124,10 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         deployable view. ``False`` is the paper's expert pi_theta(a | s); it saves the expert a features extractor
         for the trainee's keys where the state already holds everything they show
     :param beta: Initial mixing coefficient: the probability that the expert acts at each step; or a callable
-        ``iteration -> beta`` (iteration counted from 0)
+        ``iteration -> beta`` (iteration counted from 0; each value is checked to lie in [0, 1], the first one
+        before the first rollout)
     :param beta_decay: beta is multiplied by this after every iteration (ignored for a callable ``beta``)
-    :param train_expert: Whether to refine the expert (``False``: AIL with a frozen expert)
+    :param train_expert: Whether to refine the expert (``False``: AIL with a frozen expert, which needs ``expert``)
     :param expert: A pretrained expert: an ``ActorCriticPolicy`` on the expert keys, or the path of a saved model
         (A2D, A2DTRPO, or an SB3 on-policy model on a Dict space of the expert keys)
     :param use_q: Also learn the trainee's Q(b, a) and use Q(b, a) - V(b) as the expert's advantage
@@ -146,6 +159,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     :param vf_coef: Value function coefficient in the expert's loss (the subclass says whether it has one)
     :param max_grad_norm: Maximum gradient norm of every gradient step
     :param q_learning_rate: Learning rate of the trainee's Q function (``use_q=True``)
+    :param check_finite: Check every observation and reward as it arrives from the env, and raise at the first
+        NaN or infinity, naming the key (or the reward), the env index and the step: unchecked, a non-finite input
+        crashes deep in torch or turns the parameters into NaN. ``False`` skips the check (a little faster)
     :param use_sde: Not supported; must be False
     :param sde_sample_freq: Unused (gSDE is not supported)
     :param stats_window_size: Window size for the rollout logging
@@ -162,6 +178,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     #: Arguments this class refuses with a hint, because another class takes them or they were renamed:
     #: name -> the sentence that says what to pass instead
     refused_arguments: ClassVar[dict[str, str]] = {}
+    #: The rules of the arguments (:mod:`sb3_a2d.common.validation`), applied by ``_setup_model``; subclasses add
+    #: those of their own arguments
+    argument_rules: ClassVar[tuple[Rule, ...]] = A2D_RULES
     # Not an ActorCriticPolicy, as OnPolicyAlgorithm types it: two of them, one per set of keys
     policy: A2DPolicy  # type: ignore[assignment]
     rollout_buffer: A2DRolloutBuffer
@@ -205,6 +224,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
         q_learning_rate: float = 3e-4,
+        check_finite: bool = True,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
@@ -237,12 +257,14 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             seed=seed,
             _init_setup_model=False,
         )
-        self.expert_keys = tuple(expert_keys)
-        self.trainee_keys = tuple(trainee_keys)
-        self.privileged_keys = tuple(privileged_keys) if privileged_keys is not None else None
+        owner = type(self).__name__
+        self.expert_keys = key_tuple("expert_keys", expert_keys, owner)
+        self.trainee_keys = key_tuple("trainee_keys", trainee_keys, owner)
+        self.privileged_keys = optional_key_tuple("privileged_keys", privileged_keys, owner)
         self.expert_reads_trainee_keys = expert_reads_trainee_keys
-        self.beta_schedule = beta if callable(beta) else None
-        self.beta = float(beta(0)) if callable(beta) else float(beta)
+        # A callable beta becomes beta_schedule in _setup_model, which checks its first value before any rollout
+        self.beta_schedule: Callable[[int], float] | None = None
+        self.beta: float = beta  # type: ignore[assignment]
         self.beta_decay = beta_decay
         self.train_expert = train_expert
         self.use_q = use_q
@@ -258,12 +280,20 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.max_importance_weight = max_importance_weight
         self.expert_divergence_coef = expert_divergence_coef
         self.q_learning_rate = q_learning_rate
+        self.check_finite = check_finite
         #: F(psi), the divergence over the imitation buffer D after the last projection (NaN before the first)
         self.divergence = float("nan")
         self._n_iterations = 0
 
         #: Loaded into the expert by ``_setup_model`` (the subclass calls it once its own arguments are set)
         self._pretrained_expert: ActorCriticPolicy | None = None
+        if not train_expert and expert is None:
+            # The expert would be the random initial one, frozen: the trainee would imitate noise
+            raise ValueError(
+                f"{owner}: train_expert=False needs expert=...: without it the expert is a random, frozen network "
+                "and the trainee imitates noise. Pass expert=<a policy or the path of a saved model> (the AIL "
+                "baseline), or train_expert=True."
+            )
         if expert is not None:
             self._check_keys()  # the expert keys must exist before the expert's space can be checked
             self._pretrained_expert = self._load_expert(expert)
@@ -272,8 +302,6 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                 "expert_class": type(self._pretrained_expert),
                 "expert_kwargs": _constructor_kwargs(self._pretrained_expert),
             }
-        if self.env is not None:
-            self._warn_batch_size()
 
     # ----- set-up -----
 
@@ -304,14 +332,16 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self._check_keys()
         if not isinstance(self.action_space, (spaces.Discrete, spaces.Box)):
             raise ValueError(f"{type(self).__name__} supports Discrete and Box action spaces, got {self.action_space}.")
-        if self.beta_schedule is None and not 0.0 <= self.beta <= 1.0:
-            raise ValueError(f"beta must lie in [0, 1] (the probability that the expert acts), got {self.beta}.")
-        if not 0.0 <= self.beta_decay <= 1.0:
-            raise ValueError(f"beta_decay must lie in [0, 1] (1 keeps beta fixed), got {self.beta_decay}.")
-        if not self.expert_divergence_coef >= 0.0:
-            raise ValueError(
-                f"expert_divergence_coef must be >= 0 (0 is the paper's update), got {self.expert_divergence_coef}."
-            )
+        if isinstance(self.observation_space, spaces.Dict):
+            for key in self.network_keys.all_keys:
+                space = self.observation_space[key]
+                if not isinstance(space, (spaces.Box, spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)):
+                    raise ValueError(
+                        f"The observation key {key!r} has the space {space}: {type(self).__name__} supports Box, "
+                        "Discrete, MultiDiscrete and MultiBinary sub-spaces (those of SB3's MultiInputPolicy). "
+                        "Flatten it into one of them with a wrapper, or leave the key out of expert_keys and "
+                        "trainee_keys."
+                    )
 
     def _warn_batch_size(self) -> None:
         buffer_size = self.env.num_envs * self.n_steps  # type: ignore[union-attr]
@@ -322,12 +352,29 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                 f"factor of n_steps * n_envs (n_steps={self.n_steps}, n_envs={self.env.num_envs})."  # type: ignore[union-attr]
             )
 
+    def _resolve_arguments(self) -> None:
+        """Check every argument against :attr:`argument_rules` and bring it to the form the update uses.
+
+        The constructor and ``load`` (after setting its keyword arguments) both come here through
+        ``_setup_model``, so a value is checked the same way wherever it enters.
+        """
+        owner = type(self).__name__
+        # A saved model stores its tuples as lists; a string is refused, not split into letters
+        self.expert_keys = key_tuple("expert_keys", self.expert_keys, owner)
+        self.trainee_keys = key_tuple("trainee_keys", self.trainee_keys, owner)
+        self.privileged_keys = optional_key_tuple("privileged_keys", self.privileged_keys, owner)
+        if callable(self.beta):
+            # beta(n) of the next iteration, checked now: the first rollout must not run with a bad value
+            self.beta_schedule = self.beta
+            self.beta = checked_beta(self.beta_schedule(self._n_iterations), self._n_iterations, owner)
+        check_arguments(self, self.argument_rules)
+        self.beta = float(self.beta)
+
     def _setup_model(self) -> None:
-        # A saved model stores its tuples as lists
-        self.expert_keys, self.trainee_keys = tuple(self.expert_keys), tuple(self.trainee_keys)
-        if self.privileged_keys is not None:
-            self.privileged_keys = tuple(self.privileged_keys)
+        self._resolve_arguments()
         self._validate()
+        if self.env is not None:
+            self._warn_batch_size()  # after the checks: batch_size is a positive integer now
         self._setup_lr_schedule()
         self.set_random_seed(self.seed)
         assert isinstance(self.observation_space, spaces.Dict)
@@ -420,6 +467,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         rollout_buffer.reset()
         callback.on_rollout_start()
         used_keys = self.policy.keys.all_keys
+        if self.check_finite:
+            # The first observation of the rollout (the reset's, the first time) has not been checked yet
+            self._check_finite(self._last_obs, None)  # type: ignore[arg-type]
 
         for _ in range(n_rollout_steps):
             with th.no_grad():
@@ -433,6 +483,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
             new_obs, rewards, dones, infos = env.step(clipped_actions)
             self.num_timesteps += env.num_envs
+            if self.check_finite:
+                self._check_finite(new_obs, rewards)  # type: ignore[arg-type]
 
             callback.update_locals(locals())
             if not callback.on_step():
@@ -478,6 +530,30 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _check_finite(self, observation: dict[str, np.ndarray], rewards: np.ndarray | None) -> None:
+        """Raise at the first NaN or infinity of an observation (the keys some network reads) or a reward, naming
+        the key, the env index and the step: unchecked, it reaches torch's sampling or the parameters.
+
+        As SB3's ``VecCheckNan``, but per key of a Dict observation, and on by default (``check_finite``).
+        """
+        arrays = {f"observation key {key!r}": observation[key] for key in self.policy.keys.all_keys}
+        if rewards is not None:
+            arrays["reward"] = rewards
+        for name, array in arrays.items():
+            array = np.asarray(array)
+            if np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.bool_):
+                continue  # integers cannot hold NaN or infinity
+            finite = np.isfinite(array).reshape(len(array), -1).all(axis=1)
+            if not finite.all():
+                env_index = int(np.flatnonzero(~finite)[0])
+                value = array[env_index]
+                raise ValueError(
+                    f"{type(self).__name__}: the {name} of env {env_index} holds a non-finite value ({value}) at "
+                    f"step {self.num_timesteps} (num_timesteps): NaN or infinity would reach the networks' inputs "
+                    "or the returns, and then the parameters. Fix the env or its wrappers (a division by zero, an "
+                    "unbounded reward), or pass check_finite=False to skip this check."
+                )
 
     def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, th.Tensor]]:
         """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
@@ -687,11 +763,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
     def _next_beta(self) -> float:
         if self.beta_schedule is not None:
-            beta = float(self.beta_schedule(self._n_iterations))
-            if not 0.0 <= beta <= 1.0:
-                raise ValueError(
-                    f"The beta schedule returned {beta} at iteration {self._n_iterations}; it must lie in [0, 1]."
-                )
+            beta = checked_beta(self.beta_schedule(self._n_iterations), self._n_iterations, type(self).__name__)
         elif not self.train_expert:
             beta = 0.0  # AIL: the expert acts in the first iteration only
         else:
@@ -734,6 +806,76 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         """
         self.trainee.save(path)
 
+    #: The arguments that decide which networks the policy has (the keys each one reads)
+    _network_arguments = ("expert_keys", "trainee_keys", "expert_reads_trainee_keys", "use_q")
+
+    def set_parameters(
+        self,
+        load_path_or_dict: str | dict[str, Any],
+        exact_match: bool = True,
+        device: th.device | str = "auto",
+    ) -> None:
+        """SB3's ``set_parameters``; parameters of networks on other keys raise a ``ValueError`` that says so (torch's
+        error lists module names only)."""
+        try:
+            super().set_parameters(load_path_or_dict, exact_match=exact_match, device=device)
+        except RuntimeError as error:
+            if "state_dict" not in str(error):
+                raise
+            raise ParameterMismatchError(
+                f"{type(self).__name__}: the parameters do not fit this model's networks, which read "
+                f"{self.network_keys} (use_q={self.use_q}): they were saved by a model whose networks read other "
+                "keys (or have another architecture). Build the model with the saved model's expert_keys, "
+                "trainee_keys, expert_reads_trainee_keys, use_q and policy_kwargs. Torch's error: "
+                f"{' '.join(str(error).split())[:400]}"
+            ) from error
+
+    @classmethod
+    def load(
+        cls: type[SelfA2DAlgorithm],
+        path: str | Any,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfA2DAlgorithm:
+        """SB3's ``load``; its keyword arguments are checked as the constructor's are (``_setup_model``). Keys
+        (or ``use_q``) other than the saved model's raise a ``ValueError`` naming the values saved and asked for:
+        the saved parameters belong to networks on the saved keys, and where the shapes happen to agree they
+        would load without an error into networks that read something else."""
+        _check_model_file(path, cls.__name__)
+        asked = {name: kwargs[name] for name in cls._network_arguments if name in kwargs}
+        # Checked before they are compared: a string is refused, not compared with the saved keys
+        check_arguments_given(asked, cls.argument_rules, cls.__name__)
+        asked = {
+            name: tuple(value) if name in ("expert_keys", "trainee_keys") else value for name, value in asked.items()
+        }
+        if asked:
+            saved = _saved_network_arguments(path, cls._network_arguments)
+            changed = {name: value for name, value in asked.items() if value != saved[name]}
+            if changed:
+                raise ValueError(
+                    f"{cls.__name__}.load: the model was saved with {saved}, but load was asked for {changed}: its "
+                    "parameters belong to networks on the saved keys. Load it without these keyword arguments (or "
+                    "with the saved values); to train on other keys, build a new model (expert=path reuses the "
+                    "saved expert)."
+                )
+        try:
+            return super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        except json.JSONDecodeError as error:
+            raise ValueError(
+                f"{cls.__name__}.load: the 'data' of {path!r} is not the JSON that model.save() writes ({error}). "
+                "Pass the path of a file written by model.save() (the file was not changed)."
+            ) from error
+        except (ParameterMismatchError, KeyError) as error:
+            # SB3's load handles a ValueError of set_parameters as an old DQN file's and fails on a KeyError then
+            mismatch = error if isinstance(error, ParameterMismatchError) else error.__context__
+            if not isinstance(mismatch, ParameterMismatchError):
+                raise
+            raise mismatch from None
+
     def _excluded_save_params(self) -> list[str]:
         return [
             *super()._excluded_save_params(),
@@ -748,6 +890,43 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         if self.use_q:
             state_dicts.append("q_optimizer")
         return state_dicts, []
+
+
+def _check_model_file(path: Any, owner: str) -> None:
+    """Refuse a file that is not a saved model (not a zip, or a zip without SB3's ``data`` and ``policy.pth``) with
+    an error that says so; SB3 would fail with an assertion or a pickle error. Reading leaves the file as it is."""
+    if not isinstance(path, (str, pathlib.Path)):
+        return  # a file object: SB3 reads it
+    candidates = [pathlib.Path(path), pathlib.Path(f"{path}.zip")]
+    existing = next((candidate for candidate in candidates if candidate.is_file()), None)
+    if existing is None:
+        return  # SB3 raises its FileNotFoundError
+    fix = "Pass the path of a file written by model.save() (the file was not changed)."
+    if not zipfile.is_zipfile(existing):
+        raise ValueError(
+            f"{owner}.load: {str(existing)!r} is not a saved model (not a zip file, or a truncated one). {fix}"
+        )
+    with zipfile.ZipFile(existing) as archive:
+        names = archive.namelist()
+        corrupt = archive.testzip()
+    missing = [name for name in ("data", "policy.pth") if name not in names]
+    if missing or corrupt is not None:
+        problem = f"it lacks {missing}" if missing else f"its member {corrupt!r} is corrupt"
+        raise ValueError(f"{owner}.load: {str(existing)!r} is a zip file but not a saved model: {problem}. {fix}")
+
+
+def _saved_network_arguments(path: Any, names: Sequence[str]) -> dict[str, Any]:
+    """The values of ``names`` a saved model was built with (key lists as tuples)."""
+    data, _, _ = load_from_zip_file(path, device="cpu", load_data=True)
+    if hasattr(path, "seek"):
+        path.seek(0)  # a file object is read again by load
+    if data is None:
+        raise ValueError(f"{path!r} holds no saved model data.")
+    return {name: tuple(data[name]) if isinstance(data.get(name), list) else data.get(name) for name in names}
+
+
+class ParameterMismatchError(ValueError):
+    """Saved parameters that do not fit a model's networks (raised by ``set_parameters``)."""
 
 
 def _expert_from_file(path: str, device: th.device | str) -> ActorCriticPolicy:

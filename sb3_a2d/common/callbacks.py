@@ -69,7 +69,8 @@ class A2DEvalCallback(EvalCallback):
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         super()._log_success_callback(locals_, globals_)
         # evaluate_policy calls this before it books a finished episode: book it the same way here and keep the
-        # running mean recorded, so that it is in place when EvalCallback dumps the logs
+        # running mean (and the gap to the expert's return) recorded, so that they are in place when EvalCallback
+        # dumps the logs
         i = locals_["i"]
         if locals_["dones"][i]:
             if locals_["is_monitor_wrapped"]:
@@ -77,7 +78,10 @@ class A2DEvalCallback(EvalCallback):
                     self._trainee_returns.append(float(locals_["info"]["episode"]["r"]))
             else:
                 self._trainee_returns.append(float(locals_["current_rewards"][i]))
-            self.logger.record("eval/trainee_return", float(np.mean(self._trainee_returns)))
+            trainee_return = float(np.mean(self._trainee_returns))
+            self.logger.record("eval/trainee_return", trainee_return)
+            # The gap too, so that each dump shows the gap of its own evaluation, not the previous one's
+            self.logger.record("eval/return_gap", self.last_expert_return - trainee_return)
 
     def _on_step(self) -> bool:
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
@@ -100,7 +104,6 @@ class A2DEvalCallback(EvalCallback):
     def _check_diagnostics(self) -> None:
         gap = self.last_expert_return - self.last_mean_reward
         divergence = float(getattr(self.model, "divergence", float("nan")))
-        self.logger.record("eval/return_gap", gap)
         if divergence > self.divergence_threshold and gap > self.return_gap_threshold:
             self.suspicious_evaluations += 1
         else:

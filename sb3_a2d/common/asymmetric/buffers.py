@@ -7,6 +7,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import DictRolloutBuffer
+from stable_baselines3.common.preprocessing import get_obs_shape
 from stable_baselines3.common.type_aliases import TensorDict
 from stable_baselines3.common.vec_env import VecNormalize
 
@@ -108,7 +109,7 @@ class ImitationBuffer:
     """The imitation buffer D of A2D/DAgger: a FIFO of observations, without labels.
 
     Labels are recomputed from the current expert whenever D is used, so only observations are kept (each key in
-    its own dtype: uint8 images stay uint8).
+    its own dtype: uint8 images stay uint8; each in the shape SB3's ``DictRolloutBuffer`` gives it).
 
     :param buffer_size: Maximum number of observations kept; the oldest are overwritten first
     :param observation_space: Dict observation space of the stored keys
@@ -121,8 +122,9 @@ class ImitationBuffer:
         self.buffer_size = buffer_size
         self.observation_space = observation_space
         self.device = th.device(device)
+        # The shapes SB3's DictRolloutBuffer stores (a Discrete key as shape (1,)), which is what the rollout hands on
         self.observations = {
-            key: np.zeros((buffer_size, *space.shape), dtype=space.dtype)  # type: ignore[misc]
+            key: np.zeros((buffer_size, *get_obs_shape(space)), dtype=space.dtype)
             for key, space in observation_space.spaces.items()
         }
         self.pos = 0

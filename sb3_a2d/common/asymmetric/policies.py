@@ -80,6 +80,11 @@ def distribution_from_params(policy: ActorCriticPolicy, params: th.Tensor) -> Di
     )
 
 
+def _constant_zero(_: float) -> float:
+    """The learning rate schedule a loaded policy is rebuilt with (a module-level function, so that it pickles)."""
+    return 0.0
+
+
 class TraineeQNetwork(nn.Module):
     """Q(b, a) of the trainee, on the trainee's keys only (appendix "Estimating the Q Function").
 
@@ -173,6 +178,17 @@ class A2DPolicy(BasePolicy):
             raise ValueError("A2D does not support gSDE (use_sde=True): the mixture policy needs plain distributions.")
         keys.check(observation_space)
         self.keys = keys
+        # Kept for _get_constructor_parameters, so that ``A2DPolicy.load`` rebuilds the same networks
+        self._constructor_arguments: dict[str, Any] = dict(
+            keys=keys,
+            expert_class=expert_class,
+            trainee_class=trainee_class,
+            expert_kwargs=expert_kwargs,
+            trainee_kwargs=trainee_kwargs,
+            use_q=use_q,
+            q_net_arch=q_net_arch,
+            **policy_kwargs,
+        )
         self.expert = self._build(expert_class, keys["expert"], lr_schedule, policy_kwargs, expert_kwargs)
         self.trainee = self._build(trainee_class, keys["trainee"], lr_schedule, policy_kwargs, trainee_kwargs)
         self.trainee_q = None
@@ -203,6 +219,16 @@ class A2DPolicy(BasePolicy):
                 kwargs[name] = import_class(kwargs[name])
         policy_class = import_class(policy_class)
         return policy_class(sub_space(self.observation_space, keys), self.action_space, lr_schedule, **kwargs)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        # As ActorCriticPolicy does: a placeholder schedule stands for lr_schedule (the optimizers' learning rates
+        # are in their own state), so that BasePolicy.load can call the constructor with these alone
+        return dict(
+            observation_space=self.observation_space,
+            action_space=self.action_space,
+            lr_schedule=_constant_zero,
+            **self._constructor_arguments,
+        )
 
     def forward(self, *args: Any, **kwargs: Any) -> None:
         raise NotImplementedError("Call A2DPolicy.expert or A2DPolicy.trainee: the mixture has no single forward pass.")
