@@ -239,17 +239,22 @@ def test_non_finite_input_caught_where_it_arrives(algo, key, value, pattern):
         assert th.equal(old, parameter)
 
 
-@pytest.mark.parametrize("key", ["obs", "reward"])
-def test_non_finite_input_unchecked(key):
-    """With ``check_finite=False`` nothing stops the NaN: an observation NaN makes the trainee's action
-    probabilities NaN and torch fails when it samples (or the parameters end up NaN); a reward NaN turns the
-    returns, and then the expert's parameters, into NaN."""
+UNCHECKED = [
+    # The NaN observation makes the policy's action probabilities NaN: torch fails when the rollout samples
+    ("obs", RuntimeError, r"probability tensor contains either `inf`, `nan`", True),
+    # The NaN reward makes the returns NaN: the first update turns the parameters into NaN, and the next rollout's
+    # distribution refuses them
+    ("reward", ValueError, r"Expected parameter logits", False),
+]
+
+
+@pytest.mark.parametrize("key, error, pattern, finite_after", UNCHECKED)
+def test_non_finite_input_unchecked(key, error, pattern, finite_after):
+    """What ``check_finite=False`` leaves to torch: an error far from the cause, without the key or the env."""
     model = A2D("MultiInputPolicy", make_faulty(key, math.nan), check_finite=False, seed=0, **KEYS, **SMALL[A2D])
-    try:
-        model.learn(3 * 64)
-    except (RuntimeError, ValueError):
-        return
-    assert not all(th.isfinite(parameter).all() for parameter in model.policy.parameters())
+    with pytest.raises(error, match=pattern):
+        model.learn(3 * 32)
+    assert all(th.isfinite(parameter).all() for parameter in model.policy.parameters()) == finite_after
 
 
 # ----- saved models that do not fit, corrupt files -----

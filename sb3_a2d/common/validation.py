@@ -139,7 +139,8 @@ A2D_RULES: tuple[Rule, ...] = (
     positive_int("imitation_epochs", "passes over the imitation buffer per iteration"),
     positive_int("imitation_batch_size", "the minibatch size of the projection step"),
     positive("imitation_learning_rate"),
-    positive("learning_rate", schedule=True),
+    # 0 is how rl-zoo's enjoy (and SB3's custom_objects) load a model for acting only
+    non_negative("learning_rate", "0 stops learning", schedule=True),
     positive("q_learning_rate"),
     positive_int("n_steps", "steps per env per iteration"),
     positive_int("batch_size", "the minibatch size of the expert's and the value functions' updates"),
