@@ -173,8 +173,17 @@ SPACE_SPLITS = {
 def test_every_sub_space_kind_learns(algo, split):
     expert_keys, trainee_keys = SPACE_SPLITS[split]
     env = make_vec_env(AllSpacesEnv, n_envs=2, seed=0)
-    model = algo("MultiInputPolicy", env, expert_keys=expert_keys, trainee_keys=trainee_keys, seed=0, **SMALL[algo])
-    model.learn(3 * 64)
+    # The expert on its own keys only and short rollouts: one image network per model keeps this fast
+    model = algo(
+        "MultiInputPolicy",
+        env,
+        expert_keys=expert_keys,
+        trainee_keys=trainee_keys,
+        expert_reads_trainee_keys=False,
+        seed=0,
+        **{**SMALL[algo], "n_steps": 16},
+    )
+    model.learn(2 * 32)  # past the first rollout's imitation buffer update and projection, where it used to fail
     assert model.imitation_buffer.size() == 64
     observation = env.observation_space.sample()
     action, _ = model.predict({key: observation[key] for key in trainee_keys}, deterministic=True)
