@@ -312,7 +312,7 @@ def test_trpo_step_with_divergence_is_accepted():
     fresh_rollout(model)  # expert and trainee both near uniform: F ~ 0, as at the start of training
     model.rollout_buffer.advantages *= 1e-5 / np.abs(model.rollout_buffer.advantages).max()
     model.refine_expert()
-    assert "train/is_line_search_success" in model.logger.name_to_value
+    assert {"train/is_line_search_success", "train/kl_divergence_loss"} <= model.logger.name_to_value.keys()
     assert model.logger.name_to_value["train/is_line_search_success"] == 1.0
     assert model.logger.name_to_value["train/kl_divergence_loss"] > 0.0
 
