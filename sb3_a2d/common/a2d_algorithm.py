@@ -788,6 +788,11 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
     # ----- deployment and saving -----
 
+    def expert_predictor(self) -> "ExpertPredictor":
+        """The expert as something to ``predict`` with, e.g. for ``evaluate_policy`` or rl-zoo's tools (it needs
+        the expert's keys)."""
+        return ExpertPredictor(self)
+
     def predict_expert(
         self,
         observation: dict[str, np.ndarray],
@@ -970,3 +975,23 @@ def _constructor_kwargs(policy: ActorCriticPolicy) -> dict[str, Any]:
     for name in ("observation_space", "action_space", "lr_schedule", "use_sde"):
         kwargs.pop(name, None)
     return kwargs
+
+
+class ExpertPredictor:
+    """An A2D model's expert with SB3's ``predict`` signature (``model.predict`` acts with the trainee).
+
+    :param model: The A2D model
+    """
+
+    def __init__(self, model: A2DAlgorithm) -> None:
+        self.model = model
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """:meth:`A2DAlgorithm.predict_expert`."""
+        return self.model.predict_expert(observation, state, episode_start, deterministic)

@@ -8,16 +8,6 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv
 
 
-class _ExpertActor:
-    """Adapter giving ``evaluate_policy`` the A2D expert as something to ``predict`` with."""
-
-    def __init__(self, model: Any) -> None:
-        self.model = model
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
-        return self.model.predict_expert(observation, state, episode_start, deterministic)
-
-
 class A2DEvalCallback(EvalCallback):
     """``EvalCallback`` for A2D: evaluates the trainee (as ``EvalCallback`` does, saving the best trainee) and the
     expert, and watches the paper's two diagnostics of a biased expert gradient.
@@ -87,7 +77,7 @@ class A2DEvalCallback(EvalCallback):
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
         if evaluating:
             expert_return, _ = evaluate_policy(
-                _ExpertActor(self.model),
+                self.model.expert_predictor(),  # type: ignore[attr-defined]
                 self.eval_env,
                 n_eval_episodes=self.n_eval_episodes,
                 deterministic=self.deterministic,

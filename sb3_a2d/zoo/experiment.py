@@ -28,16 +28,6 @@ def evaluates_stochastically(env_id: str) -> bool:
     return any(entry_point.startswith(prefix) for prefix in STOCHASTIC_EVAL_ENTRY_POINTS)
 
 
-class _ExpertActor:
-    """Something to ``predict`` with for ``evaluate_policy``: the expert of an A2D model."""
-
-    def __init__(self, model: A2DAlgorithm) -> None:
-        self.model = model
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
-        return self.model.predict_expert(observation, state, episode_start, deterministic)
-
-
 class A2DExperimentManager(ExperimentManager):
     """rl-zoo3's ``ExperimentManager`` (same arguments) with five changes:
 
@@ -116,7 +106,7 @@ class A2DExperimentManager(ExperimentManager):
         eval_env = self.create_envs(self.n_eval_envs, eval_env=True)
         try:
             actors: dict[str, Any] = (
-                {"trainee": model, "expert": _ExpertActor(model)} if self.is_a2d else {"policy": model}
+                {"trainee": model, "expert": model.expert_predictor()} if self.is_a2d else {"policy": model}
             )
             returns = {}
             for name, actor in actors.items():
