@@ -131,3 +131,19 @@ def test_one_owner_and_one_check_of_the_keys():
         a2d.predict({"state": np.zeros(30, dtype=np.float32)})
     with pytest.raises(ValueError, match="reads no observation key"):
         AsymmetricKeys(actor=(), critic=("state",))
+
+
+def test_tensorboard_runs_are_named_after_the_algorithm(tmp_path):
+    pytest.importorskip("tensorboard")
+    env = gym.make("a2d_envs/TigerDoor-v0", observation_keys=("state", "compact"))
+    model = AsymmetricPPO(
+        "MultiInputPolicy",
+        env,
+        actor_keys=("compact",),
+        n_steps=64,
+        batch_size=32,
+        n_epochs=1,
+        tensorboard_log=str(tmp_path),
+    )
+    model.learn(64)
+    assert [path.name for path in tmp_path.iterdir()] == ["AsymmetricPPO_1"]

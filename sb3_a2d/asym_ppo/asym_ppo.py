@@ -1,14 +1,16 @@
 """Asymmetric PPO: PPO whose actor reads the deployable keys and whose value function reads the privileged ones."""
 
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 from stable_baselines3 import PPO
 from stable_baselines3.common.policies import BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 
 from sb3_a2d.asym_ppo.policies import MultiInputPolicy
 from sb3_a2d.common.asymmetric.policies import AsymmetricActorCriticPolicy
+
+SelfAsymmetricPPO = TypeVar("SelfAsymmetricPPO", bound="AsymmetricPPO")
 
 
 class AsymmetricPPO(PPO):
@@ -60,3 +62,22 @@ class AsymmetricPPO(PPO):
     def critic_keys(self) -> tuple[str, ...]:
         """The keys the value function reads."""
         return self.policy.keys["critic"]
+
+    def learn(
+        self: SelfAsymmetricPPO,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "AsymmetricPPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfAsymmetricPPO:
+        """PPO's ``learn``; its TensorBoard runs are named ``AsymmetricPPO_<n>``, not ``PPO_<n>``."""
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
