@@ -115,7 +115,7 @@ def main() -> None:
     parser.add_argument("--budget", type=int, default=60_000, help="AIL interactions per run")
     parser.add_argument("--eval-episodes", type=int, default=500)
     parser.add_argument("--workers", type=int, default=1)
-    parser.add_argument("--out", default="benchmarks/results/ail_failure.jsonl")
+    parser.add_argument("--out", default="results/benchmarks/ail_failure.jsonl")
     args = parser.parse_args()
 
     rows = read_rows(args.out)

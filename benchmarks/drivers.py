@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/drivers.py [--episodes 400] [--out benchmarks/results/drivers.json]
+    python benchmarks/drivers.py [--episodes 400] [--out results/benchmarks/drivers.json]
 
 Each driver (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver`` from ``a2d_envs.driving``) drives
 ``--episodes`` episodes with seeds 0, 1, ... of each env id (continuous and discrete actions), the child drawn as
@@ -63,7 +63,7 @@ def evaluate(env_id: str, driver_class: type, episodes: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=400, help="seeded episodes per env and driver")
-    parser.add_argument("--out", default=os.path.join("benchmarks", "results", "drivers.json"), help="JSON output file")
+    parser.add_argument("--out", default=os.path.join("results", "benchmarks", "drivers.json"), help="JSON output file")
     args = parser.parse_args()
 
     rows = [evaluate(env_id, driver, args.episodes) for env_id in a2d_envs.DRIVING_IDS for driver in DRIVERS]

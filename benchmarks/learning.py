@@ -96,7 +96,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--algo", choices=sorted(ALGOS), default="a2d", help="a2d: A2D (PPO update), a2d_trpo: A2DTRPO")
     parser.add_argument("--extra", type=json.loads, default={}, help="JSON dict of extra arguments of the class")
-    parser.add_argument("--out", default="benchmarks/results/learning.jsonl")
+    parser.add_argument("--out", default="results/benchmarks/learning.jsonl")
     args = parser.parse_args()
 
     done = {

@@ -31,6 +31,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from torch import nn
 
 import sb3_a2d.experiments.gridworld as gridworld
+import sb3_a2d.experiments.runner as runner
 from sb3_a2d.common.torch_layers import SmallCNN
 from sb3_a2d.experiments.gridworld import METHODS, RunSpec
 from sb3_a2d.zoo import load_zoo_config
@@ -58,7 +59,7 @@ class CallCounter:
 
     def install(self) -> None:
         counter = self
-        forward, learn, evaluate_model = SmallCNN.forward, OnPolicyAlgorithm.learn, gridworld.evaluate_model
+        forward, learn, evaluate_model = SmallCNN.forward, OnPolicyAlgorithm.learn, runner.evaluate_model
 
         def counted_forward(module: SmallCNN, observations: th.Tensor) -> th.Tensor:
             if counter.counting:
@@ -91,7 +92,7 @@ class CallCounter:
 
         SmallCNN.forward = counted_forward  # type: ignore[method-assign]
         OnPolicyAlgorithm.learn = counted_learn  # type: ignore[method-assign]
-        gridworld.evaluate_model = uncounted_evaluation
+        runner.evaluate_model = uncounted_evaluation  # the runner's evaluations are not training
 
     def extrapolated(self, budget: int) -> Counter:
         """``(batch size, backward) -> calls`` of a run of ``budget`` interactions."""
