@@ -1,4 +1,4 @@
-"""Tests of the occluded-pedestrian driving scenario (``a2d_envs.driving``) against issue 6.
+"""Tests of the occluded-pedestrian driving scenario (``a2d_envs.driving``) against its specification.
 
 The geometry the tests rely on (where the truck is, what the trainee's view covers, when the child counts as
 visible) is restated here and checked independently of the env's own shortcuts: line of sight is tested by

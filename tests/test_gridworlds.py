@@ -1,4 +1,4 @@
-"""Tests of the paper's gridworlds (``a2d_envs``) against the specification of issue 2.
+"""Tests of the paper's gridworlds (``a2d_envs``) against their specification.
 
 The specification is restated here independently of ``envs/gridworlds.py`` (layouts, cells, one-hot indices,
 rewards, optimal returns), so that a change to the environments that breaks the spec fails a test. The optimal
