@@ -184,7 +184,7 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
     best = max(medians.values()) if medians else float("nan")
     target = low + TARGET_SHARE * (best - low)
     lines = [
-        f"### {env} (`{family.envs[env].env_id}`, returns in [{low:g}, {high:g}])",
+        f"## {env} (`{family.envs[env].env_id}`, returns in [{low:g}, {high:g}])",
         "",
         "| method | seeds | final return, median [25 %, 75 %] | per seed "
         f"| interactions to {TARGET_SHARE * 100:.0f} % of the best final return ({target:.3g}), median "
@@ -219,7 +219,7 @@ DRIVING_COLUMNS = (
 def driving_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
     """The Markdown table of one driving variant: the paper's metrics, median [25 %, 75 %] over seeds."""
     lines = [
-        f"### {env} (`{family.envs[env].env_id}`)",
+        f"## {env} (`{family.envs[env].env_id}`)",
         "",
         "| method | seeds | " + " | ".join(title for _, _, title in DRIVING_COLUMNS) + " | stale runs |",
         "|---|---|" + "---|" * len(DRIVING_COLUMNS) + "---|",
