@@ -23,14 +23,15 @@ def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, reco
     from sb3_a2d.experiments.backends import LocalProcessBackend
 
     backend = LocalProcessBackend(workers)
+    completed = False
     try:
         handles = [backend.submit(run, *job) for job in jobs]
         for handle in handles:
             record(handle.result())
-    except BaseException:
-        backend.close(cancel=True)
-        raise
-    backend.close()
+        completed = True
+    finally:
+        # Interrupted or failed: cancel the runs not started, so that no worker outlives the script
+        backend.close(cancel=not completed)
 
 
 def read_rows(path: str) -> list[dict]:

@@ -789,6 +789,7 @@ def run_all(specs: list[RunSpec], workers: int = 1, backend: Backend | None = No
             return
         counts["finished_elsewhere"] += 1
 
+    completed = False
     try:
         while waiting or pending:
             now = time.monotonic()
@@ -840,12 +841,11 @@ def run_all(specs: list[RunSpec], workers: int = 1, backend: Backend | None = No
                 bar.update(interactions)
             if not finished_any:
                 time.sleep(POLL_SECONDS)
-    except BaseException:
-        backend.close(cancel=True)
+        completed = True
+    finally:
+        # Interrupted (Ctrl-C, an error here): cancel the runs not started, so that no worker outlives the command
+        backend.close(cancel=not completed)
         bar.close()
-        raise
-    backend.close()
-    bar.close()
     counts["seconds"] = round(time.perf_counter() - start, 1)
     if failures:
         raise RuntimeError("Some runs failed (finished runs are kept; rerun to retry):\n" + "\n".join(failures))
