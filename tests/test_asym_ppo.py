@@ -2,11 +2,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
 
 import a2d_envs  # noqa: F401
 from sb3_a2d import A2D, AsymmetricActorCriticPolicy, AsymmetricKeys, AsymmetricPPO
+from sb3_a2d.common.validation import check_finite_inputs
 from tests.dict_envs import TargetReachEnv
 
 
@@ -147,3 +149,84 @@ def test_tensorboard_runs_are_named_after_the_algorithm(tmp_path):
     )
     model.learn(64)
     assert [path.name for path in tmp_path.iterdir()] == ["AsymmetricPPO_1"]
+
+
+def test_finite_check_holds_after_load_and_set_env(tmp_path):
+    from tests.test_reliability import make_faulty
+
+    keys = dict(actor_keys=("obs",), critic_keys=("state",))
+    env = make_vec_env(lambda: TargetReachEnv("discrete"), n_envs=2, seed=0)
+    model = AsymmetricPPO("MultiInputPolicy", env, n_steps=32, batch_size=16, seed=0, **keys)
+    model.save(tmp_path / "asym")
+    loaded = AsymmetricPPO.load(tmp_path / "asym", env=make_faulty("obs", np.nan))
+    with pytest.raises(
+        ValueError, match=r"observation key 'obs' of env 1 holds a non-finite value \(\[nan\]\) at step 10"
+    ):
+        loaded.learn(64)
+    model.set_env(make_faulty("reward", np.inf))
+    with pytest.raises(
+        ValueError, match=r"AsymmetricPPO: the reward of env 1 holds a non-finite value \(inf\) at step 10"
+    ):
+        model.learn(64)
+
+
+def test_check_finite_false_is_saved_and_leaves_the_nan_to_torch(tmp_path):
+    from tests.test_reliability import make_faulty
+
+    keys = dict(actor_keys=("obs",), critic_keys=("state",))
+    model = AsymmetricPPO(
+        "MultiInputPolicy", make_faulty("obs", np.nan), check_finite=False, n_steps=32, batch_size=16, seed=0, **keys
+    )
+    model.save(tmp_path / "asym")
+    assert AsymmetricPPO.load(tmp_path / "asym").check_finite is False
+    # Unchecked, the NaN observation reaches the actor: torch refuses its logits, without the key or the env
+    with pytest.raises(ValueError, match="Expected parameter logits") as error:
+        model.learn(64)
+    assert "env 1" not in str(error.value)
+
+
+def test_finite_check_keeps_the_callers_callbacks():
+    calls = []
+
+    def count(locals_, globals_):
+        calls.append(locals_["self"].num_timesteps)
+        return True
+
+    model = AsymmetricPPO(
+        "MultiInputPolicy",
+        TargetReachEnv("discrete"),
+        actor_keys=("obs",),
+        critic_keys=("state",),
+        n_steps=16,
+        batch_size=16,
+        n_epochs=1,
+        seed=0,
+    )
+    model.learn(32, callback=count)
+    assert calls == list(range(1, 33))
+    stop_after = [0]
+
+    class Stop(BaseCallback):
+        def _on_step(self) -> bool:
+            stop_after[0] += 1
+            return stop_after[0] < 5
+
+    model.learn(32, callback=[Stop()])
+    assert stop_after == [5] and model.num_timesteps == 5
+
+
+def test_check_finite_inputs_names_the_first_bad_env_and_skips_what_cannot_be_nan():
+    observation = {
+        "image": np.zeros((3, 2, 2), dtype=np.uint8),
+        "state": np.array([[0.0, 1.0], [np.inf, 0.0], [np.nan, 0.0]]),
+        "unread": np.full((3, 1), np.nan),
+    }
+    # Integer keys and keys nobody reads are not checked
+    check_finite_inputs("Owner", observation, np.zeros(3), ("image",), 7)
+    with pytest.raises(
+        ValueError,
+        match=r"^Owner: the observation key 'state' of env 1 holds a non-finite value \(\[inf  0\.\]\) at step 7",
+    ):
+        check_finite_inputs("Owner", observation, None, ("image", "state"), 7)
+    with pytest.raises(ValueError, match=r"^Owner: the reward of env 2 holds a non-finite value \(nan\) at step 9"):
+        check_finite_inputs("Owner", {}, np.array([0.0, 1.0, np.nan]), (), 9)

@@ -15,7 +15,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 import a2d_envs  # noqa: F401
-from sb3_a2d import A2D, A2DTRPO
+from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO
 from sb3_a2d.common.asymmetric.policies import A2DPolicy
 from tests.dict_envs import TargetReachEnv
 
@@ -378,3 +378,66 @@ def test_every_documented_key_is_logged(algo):
     model.learn(32)
     missing = expected - set(model.logger.name_to_value)
     assert not missing, f"{algo.__name__} does not log {missing}, which docs/guide/own_env.md says it logs"
+
+
+# ----- AsymmetricPPO: the arguments SB3's PPO does not check, and the same non-finite check -----
+
+ASYM_KEYS = dict(actor_keys=("obs",), critic_keys=("state",))
+ASYM_SMALL = dict(n_steps=32, batch_size=16, n_epochs=1)
+#: Rows of the constructor and of ``load``
+ASYM_BAD_ARGUMENTS = [
+    (dict(check_finite="yes"), TypeError, r"AsymmetricPPO: check_finite='yes' is not accepted; pass True or False"),
+    (dict(check_finite=None), TypeError, r"AsymmetricPPO: check_finite=None"),
+    (dict(actor_keys="obs"), TypeError, r"AsymmetricPPO: actor_keys='obs' is not accepted.*a bare string is not one"),
+    (dict(critic_keys="state"), TypeError, r"critic_keys='state' is not accepted.*a bare string is not one"),
+    (dict(critic_keys=["state", 3]), TypeError, r"critic_keys=\['state', 3\] is not accepted"),
+]
+#: Rows of the constructor only (``load`` compares the keys with the saved ones)
+ASYM_CONSTRUCTOR_ONLY = [
+    (dict(critic_keys=()), ValueError, r"critic_keys=\(\) is not accepted; pass a non-empty list"),
+    (dict(policy_kwargs=dict(actor_keys="obs")), TypeError, r"actor_keys='obs' is not accepted.*a bare string"),
+]
+#: Rows of ``load`` only: keys other than the saved ones, named with both
+ASYM_LOAD_ONLY = [
+    (
+        dict(actor_keys=["state"]),
+        ValueError,
+        r"AsymmetricPPO\.load: the model was saved with \{'actor_keys': \('obs',\), 'critic_keys': \('state',\)\}, "
+        r"but load was asked for \{'actor_keys': \('state',\)\}.*Load it without these keyword arguments",
+    ),
+]
+
+
+def asym_case_id(case) -> str:
+    kwargs, *_ = case
+    return "-".join(f"{name}={value!r}" for name, value in kwargs.items())
+
+
+@pytest.mark.parametrize("case", ASYM_BAD_ARGUMENTS + ASYM_CONSTRUCTOR_ONLY, ids=asym_case_id)
+def test_asymmetric_ppo_bad_argument_refused_by_the_constructor(case):
+    kwargs, error, pattern = case
+    with pytest.raises(error, match=pattern):
+        AsymmetricPPO("MultiInputPolicy", reach_env(), **{**ASYM_KEYS, **ASYM_SMALL, **kwargs})
+
+
+@pytest.mark.parametrize("case", ASYM_BAD_ARGUMENTS + ASYM_LOAD_ONLY, ids=asym_case_id)
+def test_asymmetric_ppo_bad_argument_refused_by_load(case, tmp_path):
+    kwargs, error, pattern = case
+    path = tmp_path / "asym.zip"
+    AsymmetricPPO("MultiInputPolicy", reach_env(), seed=0, **ASYM_KEYS, **ASYM_SMALL).save(path)
+    with pytest.raises(error, match=pattern):
+        AsymmetricPPO.load(path, env=reach_env(), **kwargs)
+    # The saved keys themselves are accepted, as a list too
+    loaded = AsymmetricPPO.load(path, env=reach_env(), actor_keys=["obs"], critic_keys=("state",))
+    assert (loaded.actor_keys, loaded.critic_keys, loaded.check_finite) == (("obs",), ("state",), True)
+
+
+@pytest.mark.parametrize("key, value, pattern", NON_FINITE)
+def test_asymmetric_ppo_non_finite_input_caught_where_it_arrives(key, value, pattern):
+    model = AsymmetricPPO("MultiInputPolicy", make_faulty(key, value), seed=0, **ASYM_KEYS, **ASYM_SMALL)
+    before = [parameter.detach().clone() for parameter in model.policy.parameters()]
+    with pytest.raises(ValueError, match=r"^AsymmetricPPO: (the )?" + pattern + r".*check_finite=False"):
+        model.learn(64)
+    assert model.num_timesteps == 10
+    for old, parameter in zip(before, model.policy.parameters(), strict=True):
+        assert th.equal(old, parameter)

@@ -3,14 +3,42 @@
 from collections.abc import Sequence
 from typing import Any, ClassVar, TypeVar
 
+import numpy as np
+import torch as th
 from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, ConvertCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 
 from sb3_a2d.asym_ppo.policies import MultiInputPolicy
 from sb3_a2d.common.asymmetric.policies import AsymmetricActorCriticPolicy
+from sb3_a2d.common.validation import ASYMMETRIC_PPO_RULES, check_arguments_given, check_finite_inputs, key_tuple
 
 SelfAsymmetricPPO = TypeVar("SelfAsymmetricPPO", bound="AsymmetricPPO")
+
+#: The arguments that decide which keys the networks read (kept in ``policy_kwargs``)
+_KEY_ARGUMENTS = ("actor_keys", "critic_keys")
+
+
+class _CheckFiniteInputs(BaseCallback):
+    """``check_finite`` as a callback, so that PPO's own ``collect_rollouts`` runs unchanged: it checks the first
+    observation of each rollout, then each step's ``new_obs`` and ``rewards`` as ``collect_rollouts`` hands them to
+    the callbacks, after ``env.step`` and before they reach the buffer or the networks."""
+
+    def __init__(self, owner: "AsymmetricPPO") -> None:
+        super().__init__()
+        self.owner = owner
+
+    def _check(self, observation: Any, rewards: np.ndarray | None) -> None:
+        owner = self.owner
+        check_finite_inputs(type(owner).__name__, observation, rewards, owner.policy.keys.all_keys, owner.num_timesteps)
+
+    def _on_rollout_start(self) -> None:
+        self._check(self.owner._last_obs, None)
+
+    def _on_step(self) -> bool:
+        self._check(self.locals["new_obs"], self.locals["rewards"])
+        return True
 
 
 class AsymmetricPPO(PPO):
@@ -27,6 +55,9 @@ class AsymmetricPPO(PPO):
     :param actor_keys: Observation keys of the actor (default: ``policy_kwargs["actor_keys"]``, else ``("image",)``)
     :param critic_keys: Observation keys of the value function (default: ``policy_kwargs["critic_keys"]``, else
         ``("state",)``)
+    :param check_finite: Check every observation (the keys some network reads) and reward as it arrives from the
+        env, and raise at the first NaN or infinity, naming the key (or the reward), the env index and the step
+        (as SB3's ``VecCheckNan``, per key). False skips the check
     :param kwargs: Any argument of SB3's ``PPO``
     """
 
@@ -39,17 +70,48 @@ class AsymmetricPPO(PPO):
         actor_keys: Sequence[str] | None = None,
         critic_keys: Sequence[str] | None = None,
         policy_kwargs: dict[str, Any] | None = None,
+        check_finite: bool = True,
         **kwargs: Any,
     ) -> None:
+        owner = type(self).__name__
         policy_kwargs = dict(policy_kwargs or {})
         for name, keys, default in (("actor_keys", actor_keys, ("image",)), ("critic_keys", critic_keys, ("state",))):
-            if keys is not None and name in policy_kwargs and tuple(policy_kwargs[name]) != tuple(keys):
-                raise ValueError(
-                    f"{name} is given twice with different values: {list(keys)} as AsymmetricPPO's argument and "
-                    f"{list(policy_kwargs[name])} in policy_kwargs. Pass it once."
-                )
-            policy_kwargs[name] = tuple(keys if keys is not None else policy_kwargs.get(name, default))
+            # Checked before they are compared: a string is refused, not split into one-letter keys
+            if keys is not None:
+                keys = key_tuple(name, keys, owner)
+            if name in policy_kwargs:
+                given = key_tuple(name, policy_kwargs[name], owner)
+                if keys is not None and given != keys:
+                    raise ValueError(
+                        f"{name} is given twice with different values: {list(keys)} as {owner}'s argument and "
+                        f"{list(given)} in policy_kwargs. Pass it once."
+                    )
+            policy_kwargs[name] = keys if keys is not None else policy_kwargs.get(name, default)
+        self.check_finite = check_finite
         super().__init__(policy, env, policy_kwargs=policy_kwargs, **kwargs)
+
+    def _setup_model(self) -> None:
+        """PPO's, after :data:`~sb3_a2d.common.validation.ASYMMETRIC_PPO_RULES`: the constructor and ``load`` (after
+        its keyword arguments are set) both come here, so a value is refused the same way wherever it enters."""
+        owner = type(self).__name__
+        check_arguments_given({**self.policy_kwargs, "check_finite": self.check_finite}, ASYMMETRIC_PPO_RULES, owner)
+        for name in _KEY_ARGUMENTS:
+            if name in self.policy_kwargs:
+                # A saved model may store its tuples as lists
+                self.policy_kwargs[name] = tuple(self.policy_kwargs[name])
+        super()._setup_model()
+
+    def _init_callback(self, callback: MaybeCallback, progress_bar: bool = False) -> BaseCallback:
+        """SB3's, with the ``check_finite`` check first among the callbacks (set up at each ``learn``, so it holds
+        after ``load`` and ``set_env`` too)."""
+        if self.check_finite:
+            if callback is None:
+                callback = []
+            elif not isinstance(callback, list):
+                # A function callback converted as SB3's _init_callback converts it (SB3, MIT licence)
+                callback = [callback if isinstance(callback, BaseCallback) else ConvertCallback(callback)]
+            callback = [_CheckFiniteInputs(self), *callback]
+        return super()._init_callback(callback, progress_bar)
 
     policy: AsymmetricActorCriticPolicy
 
@@ -62,6 +124,33 @@ class AsymmetricPPO(PPO):
     def critic_keys(self) -> tuple[str, ...]:
         """The keys the value function reads."""
         return self.policy.keys["critic"]
+
+    @classmethod
+    def load(
+        cls: type[SelfAsymmetricPPO],
+        path: str | Any,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> SelfAsymmetricPPO:
+        """SB3's ``load``; its keyword arguments are checked as the constructor's are (``_setup_model``).
+        ``actor_keys``/``critic_keys`` other than the saved model's raise a ``ValueError`` naming the values saved
+        and asked for: the saved parameters belong to networks on the saved keys."""
+        asked = {name: kwargs.pop(name) for name in _KEY_ARGUMENTS if name in kwargs}
+        check_arguments_given(asked, ASYMMETRIC_PPO_RULES, cls.__name__)
+        model = super().load(path, env, device, custom_objects, print_system_info, force_reset, **kwargs)
+        saved = {name: getattr(model, name) for name in _KEY_ARGUMENTS}
+        changed = {name: tuple(value) for name, value in asked.items() if tuple(value) != saved[name]}
+        if changed:
+            raise ValueError(
+                f"{cls.__name__}.load: the model was saved with {saved}, but load was asked for {changed}: its "
+                "parameters belong to networks on the saved keys. Load it without these keyword arguments (or with "
+                "the saved values); to train on other keys, build a new model."
+            )
+        return model
 
     def learn(
         self: SelfAsymmetricPPO,

@@ -1,15 +1,20 @@
-"""The rules that A2D's numeric, boolean and key arguments must satisfy, written once as a table.
+"""The rules that the algorithms' numeric, boolean and key arguments must satisfy, written once as tables, and the
+check of the inputs that arrive from the env.
 
 Each :class:`Rule` names an argument, the values it accepts and why; :func:`check_arguments` applies a table of
 them to an algorithm's attributes. The algorithms apply their table in ``_setup_model``, which the constructor and
 ``load`` (after its keyword arguments are set) both go through, so a value is refused the same way wherever it
 enters: a value that passes is one the update can use, so no bad value can silently change the gradient.
+:func:`check_finite_inputs` is the ``check_finite`` of every algorithm: it refuses a NaN or infinity of an
+observation or a reward at the step it arrives.
 """
 
 import numbers
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -158,6 +163,15 @@ A2D_RULES: tuple[Rule, ...] = (
 )
 
 
+#: The arguments of ``AsymmetricPPO`` that SB3's PPO does not check (it checks its own). The keys are those of
+#: ``policy_kwargs``, where ``AsymmetricPPO`` keeps them.
+ASYMMETRIC_PPO_RULES: tuple[Rule, ...] = (
+    keys("actor_keys"),
+    keys("critic_keys"),
+    flag("check_finite"),
+)
+
+
 def check_arguments(owner: Any, rules: Sequence[Rule]) -> None:
     """Apply ``rules`` to the attributes of ``owner`` (an algorithm) of the same names.
 
@@ -209,6 +223,44 @@ def checked_beta(value: float, iteration: int, owner: str) -> float:
     except TypeError as error:
         raise ValueError(str(error)) from None
     return float(value)
+
+
+def check_finite_inputs(
+    owner: str,
+    observation: Mapping[str, np.ndarray],
+    rewards: np.ndarray | None,
+    keys: Iterable[str],
+    num_timesteps: int,
+) -> None:
+    """Raise at the first NaN or infinity of an observation's ``keys`` or of a reward, naming the key (or the
+    reward), the env index and the step: unchecked, it reaches torch's sampling or the parameters.
+
+    As SB3's ``VecCheckNan``, but per key of a Dict observation, and on by default (``check_finite``).
+
+    :param owner: The class name, for the message
+    :param observation: A batch of Dict observations, one row per env
+    :param rewards: The batch's rewards, one per env, or None (e.g. for the observation of a reset)
+    :param keys: The keys to check (those some network reads)
+    :param num_timesteps: The algorithm's step count, for the message
+    :raises ValueError: at the first non-finite value
+    """
+    arrays = {f"observation key {key!r}": observation[key] for key in keys}
+    if rewards is not None:
+        arrays["reward"] = rewards
+    for name, array in arrays.items():
+        array = np.asarray(array)
+        if np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.bool_):
+            continue  # integers cannot hold NaN or infinity
+        finite = np.isfinite(array).reshape(len(array), -1).all(axis=1)
+        if not finite.all():
+            env_index = int(np.flatnonzero(~finite)[0])
+            value = array[env_index]
+            raise ValueError(
+                f"{owner}: the {name} of env {env_index} holds a non-finite value ({value}) at "
+                f"step {num_timesteps} (num_timesteps): NaN or infinity would reach the networks' inputs "
+                "or the returns, and then the parameters. Fix the env or its wrappers (a division by zero, an "
+                "unbounded reward), or pass check_finite=False to skip this check."
+            )
 
 
 #: Signature of the schedules that ``beta`` may be
