@@ -7,6 +7,7 @@ from sb3_a2d.common.a2d_algorithm import A2DAlgorithm
 from sb3_a2d.common.asymmetric.keys import AsymmetricKeys
 from sb3_a2d.common.asymmetric.policies import A2DPolicy, AsymmetricActorCriticPolicy
 from sb3_a2d.common.callbacks import A2DEvalCallback
+from sb3_a2d.recurrent_a2d import RecurrentA2D
 
 version_file = os.path.join(os.path.dirname(__file__), "version.txt")
 with open(version_file) as file_handler:
@@ -21,5 +22,6 @@ __all__ = [
     "AsymmetricActorCriticPolicy",
     "AsymmetricKeys",
     "AsymmetricPPO",
+    "RecurrentA2D",
     "__version__",
 ]

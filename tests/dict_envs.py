@@ -101,3 +101,48 @@ class SparseCorridorEnv(gym.Env):
         terminated = self.position == self.length - 1
         reward = 1.0 - 0.9 * self.steps / self.max_steps if terminated else 0.0
         return self._obs(), reward, terminated, self.steps >= self.max_steps and not terminated, {}
+
+
+class CueMemoryEnv(gym.Env):
+    """A cue shown once, to be recalled later: the smallest task that needs a memory, for tests of recurrent trainees.
+
+    At reset a cue ``c`` in {0, 1} is drawn. Each episode lasts ``delay + 1`` steps; the action of the last step pays
+    1 if it equals the cue and 0 otherwise, and the other actions pay nothing. ``state`` (privileged) holds the cue
+    one-hot and the step one-hot at every step; ``view`` holds the cue one-hot at the first step only (zeros after)
+    and the step one-hot. So the expert on the state can always answer, a memoryless trainee of the view at best
+    guesses (return 0.5), and a trainee that remembers its first view gets 1.
+    """
+
+    def __init__(self, delay: int = 3) -> None:
+        self.delay = delay
+        size = 2 + delay + 1
+        self.observation_space = spaces.Dict(
+            {
+                "state": spaces.Box(0.0, 1.0, (size,), dtype=np.float32),
+                "view": spaces.Box(0.0, 1.0, (size,), dtype=np.float32),
+            }
+        )
+        self.action_space = spaces.Discrete(2)
+        self.cue = 0
+        self.steps = 0
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        state = np.zeros(2 + self.delay + 1, dtype=np.float32)
+        state[self.cue] = 1.0
+        state[2 + self.steps] = 1.0
+        view = state.copy()
+        if self.steps > 0:
+            view[:2] = 0.0
+        return {"state": state, "view": view}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.cue = int(self.np_random.integers(2))
+        self.steps = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        last = self.steps == self.delay
+        reward = float(int(action) == self.cue) if last else 0.0
+        self.steps = min(self.steps + 1, self.delay)
+        return self._obs(), reward, last, False, {}

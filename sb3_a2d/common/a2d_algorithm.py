@@ -16,6 +16,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.distributions import Distribution, kl_divergence
@@ -41,6 +42,7 @@ from sb3_a2d.common.validation import (
     Rule,
     check_arguments,
     check_arguments_given,
+    check_finite_inputs,
     checked_beta,
     key_tuple,
     optional_key_tuple,
@@ -181,9 +183,13 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     #: The rules of the arguments (:mod:`sb3_a2d.common.validation`), applied by ``_setup_model``; subclasses add
     #: those of their own arguments
     argument_rules: ClassVar[tuple[Rule, ...]] = A2D_RULES
+    #: Whether the trainee is recurrent (an sb3-contrib ``RecurrentActorCriticPolicy``): its rollout, value fit and
+    #: projection then run over sequences, which :class:`~sb3_a2d.RecurrentA2D` implements
+    recurrent_trainee: ClassVar[bool] = False
     # Not an ActorCriticPolicy, as OnPolicyAlgorithm types it: two of them, one per set of keys
     policy: A2DPolicy  # type: ignore[assignment]
     rollout_buffer: A2DRolloutBuffer
+    imitation_buffer: ImitationBuffer
     expert: ActorCriticPolicy
     trainee: ActorCriticPolicy
 
@@ -392,12 +398,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.expert = self.policy.expert
         self.trainee = self.policy.trainee
 
+        self._check_policy_classes()
         # Only the keys that some network reads are stored
-        stored_space = sub_space(self.observation_space, keys.all_keys)
-        self.rollout_buffer = A2DRolloutBuffer(
-            self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
-        )
-        self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
+        self._build_buffers(sub_space(self.observation_space, keys.all_keys))
         # The projection step has its own optimizer: it moves only the parameters of the trainee's actor
         self.imitation_optimizer = self.trainee.optimizer_class(  # type: ignore[call-arg]
             actor_parameters(self.trainee), lr=self.imitation_learning_rate, **self.trainee.optimizer_kwargs
@@ -412,6 +415,36 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         if self._pretrained_expert is not None:
             self.expert.load_state_dict(self._pretrained_expert.state_dict())
             self._pretrained_expert = None
+
+    def _check_policy_classes(self) -> None:
+        """The expert is feed-forward (it reads the Markov state); the trainee is recurrent exactly when this class
+        runs it over sequences."""
+        owner = type(self).__name__
+        if isinstance(self.expert, RecurrentActorCriticPolicy):
+            raise ValueError(
+                f"{owner}: the expert is a recurrent policy ({type(self.expert).__name__}), but it reads the "
+                "privileged state, which is Markov, and is trained on shuffled single steps. Use a feed-forward "
+                "expert_class (the default MultiInputActorCriticPolicy)."
+            )
+        if isinstance(self.trainee, RecurrentActorCriticPolicy) and not self.recurrent_trainee:
+            raise ValueError(
+                f"{owner}: the trainee is a recurrent policy ({type(self.trainee).__name__}), which needs its hidden "
+                f"states carried through the rollout and the projection; {owner} trains feed-forward trainees. Use "
+                "sb3_a2d.RecurrentA2D (policy 'MultiInputLstmPolicy') for a recurrent trainee."
+            )
+        if self.recurrent_trainee and not isinstance(self.trainee, RecurrentActorCriticPolicy):
+            raise ValueError(
+                f"{owner} trains a recurrent trainee, but trainee_class is {type(self.trainee).__name__}: pass an "
+                "sb3-contrib RecurrentActorCriticPolicy subclass (the default RecurrentMultiInputActorCriticPolicy), "
+                "or use sb3_a2d.A2D for a feed-forward trainee."
+            )
+
+    def _build_buffers(self, stored_space: spaces.Dict) -> None:
+        """The rollout buffer and the imitation buffer D, on the keys some network reads."""
+        self.rollout_buffer = A2DRolloutBuffer(
+            self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
+        )
+        self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
 
     def _current_ent_coef(self) -> float:
         return self.ent_coef_schedule(self._current_progress_remaining)
@@ -499,33 +532,21 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                 ):
                     terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
                     with th.no_grad():
-                        rewards[idx] += self.gamma * self._mixture_value(terminal_obs)[0].item()
+                        rewards[idx] += self.gamma * self._terminal_value(terminal_obs, idx)
 
-            rollout_buffer.add(
-                self._last_obs,
-                actions,
-                rewards,
-                self._last_episode_starts,
-                step["mixture_value"],
-                step["mixture_log_prob"],
-                expert_log_prob=step["expert_log_prob"],
-                trainee_log_prob=step["trainee_log_prob"],
-                expert_value=step["expert_value"],
-                trainee_value=step["trainee_value"],
-                trainee_distribution_params=step["trainee_distribution_params"],
-            )
+            # The step's other quantities are the buffer's keyword arguments
+            value, log_prob = step.pop("mixture_value"), step.pop("mixture_log_prob")
+            rollout_buffer.add(self._last_obs, actions, rewards, self._last_episode_starts, value, log_prob, **step)
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
 
         assert isinstance(new_obs, dict)
         with th.no_grad():
             last_obs = {key: new_obs[key] for key in used_keys}
-            last_values = self._mixture_value(obs_as_tensor(last_obs, self.device))
+            last_values = self._last_mixture_values(obs_as_tensor(last_obs, self.device), dones)
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
         # D <- UpdateBuffer(D, T): observations only, labels come from the expert whenever D is used
-        self.imitation_buffer.add(
-            {key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()}
-        )
+        self._add_to_imitation_buffer(rollout_buffer)
 
         callback.update_locals(locals())
         callback.on_rollout_end()
@@ -533,32 +554,13 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
     def _check_finite(self, observation: dict[str, np.ndarray], rewards: np.ndarray | None) -> None:
         """Raise at the first NaN or infinity of an observation (the keys some network reads) or a reward, naming
-        the key, the env index and the step: unchecked, it reaches torch's sampling or the parameters.
+        the key, the env index and the step (:func:`~sb3_a2d.common.validation.check_finite_inputs`)."""
+        check_finite_inputs(type(self).__name__, observation, rewards, self.policy.keys.all_keys, self.num_timesteps)
 
-        As SB3's ``VecCheckNan``, but per key of a Dict observation, and on by default (``check_finite``).
-        """
-        arrays = {f"observation key {key!r}": observation[key] for key in self.policy.keys.all_keys}
-        if rewards is not None:
-            arrays["reward"] = rewards
-        for name, array in arrays.items():
-            array = np.asarray(array)
-            if np.issubdtype(array.dtype, np.integer) or np.issubdtype(array.dtype, np.bool_):
-                continue  # integers cannot hold NaN or infinity
-            finite = np.isfinite(array).reshape(len(array), -1).all(axis=1)
-            if not finite.all():
-                env_index = int(np.flatnonzero(~finite)[0])
-                value = array[env_index]
-                raise ValueError(
-                    f"{type(self).__name__}: the {name} of env {env_index} holds a non-finite value ({value}) at "
-                    f"step {self.num_timesteps} (num_timesteps): NaN or infinity would reach the networks' inputs "
-                    "or the returns, and then the parameters. Fix the env or its wrappers (a division by zero, an "
-                    "unbounded reward), or pass check_finite=False to skip this check."
-                )
-
-    def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, th.Tensor]]:
+    def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, Any]]:
         """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
         expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
-        trainee_latent, trainee_value = latent_and_value(self.trainee, self.policy.trainee_observation(obs))
+        trainee_latent, trainee_value = self._trainee_latent_and_value(self.policy.trainee_observation(obs))
         expert_params = action_distribution_params(self.expert, expert_latent)
         trainee_params = action_distribution_params(self.trainee, trainee_latent)
         if isinstance(self.action_space, spaces.Discrete):
@@ -593,11 +595,29 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             "trainee_distribution_params": trainee_params,
         }
 
+    def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
+        """The trainee's actor latent and V_psi(b) at a rollout step."""
+        return latent_and_value(self.trainee, trainee_obs)
+
     def _mixture_value(self, obs: PyTorchObs) -> th.Tensor:
         """V_beta = beta V_theta(s) + (1 - beta) V_psi(b) (Algorithm 1, line 10)."""
         expert_value = self.expert.predict_values(self.policy.expert_observation(obs)).flatten()
         trainee_value = self.trainee.predict_values(self.policy.trainee_observation(obs)).flatten()
         return self.beta * expert_value + (1.0 - self.beta) * trainee_value
+
+    def _terminal_value(self, terminal_obs: PyTorchObs, env_index: int) -> float:
+        """V_beta of the terminal observation of env ``env_index``, whose episode was truncated."""
+        return self._mixture_value(terminal_obs)[0].item()
+
+    def _last_mixture_values(self, obs: PyTorchObs, dones: np.ndarray) -> th.Tensor:
+        """V_beta of the observations after the rollout's last step (GAE bootstraps from them)."""
+        return self._mixture_value(obs)
+
+    def _add_to_imitation_buffer(self, rollout_buffer: A2DRolloutBuffer) -> None:
+        """Append the rollout's observations to D."""
+        self.imitation_buffer.add(
+            {key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()}
+        )
 
     # ----- step 2: refine the expert -----
 

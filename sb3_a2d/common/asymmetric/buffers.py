@@ -82,11 +82,31 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         self.trainee_distribution_params[self.pos] = trainee_distribution_params.cpu().numpy()
         super().add(*args, **kwargs)
 
+    #: The per-step fields, besides the observations, that ``flatten`` brings to one row per transition
+    _flattened_fields: tuple[str, ...] = (
+        "actions",
+        "values",
+        "log_probs",
+        "advantages",
+        "returns",
+        *_extra_fields,
+        "trainee_distribution_params",
+    )
+
+    def flatten(self) -> None:
+        """Bring every field from shape (n_steps, n_envs, ...) to (n_envs * n_steps, ...), once: env after env, each
+        env's steps in time order (SB3's ``swap_and_flatten``), so that a sequence of one env is a run of rows."""
+        if self.generator_ready:
+            return
+        for key, obs in self.observations.items():
+            self.observations[key] = self.swap_and_flatten(obs)
+        for name in self._flattened_fields:
+            setattr(self, name, self.swap_and_flatten(getattr(self, name)))
+        self.generator_ready = True
+
     def get(self, batch_size: int | None = None) -> Generator[A2DRolloutBufferSamples, None, None]:  # type: ignore[override]
-        if not self.generator_ready:
-            for name in (*self._extra_fields, "trainee_distribution_params"):
-                setattr(self, name, self.swap_and_flatten(getattr(self, name)))
-        # The parent flattens its own fields on the first call and yields minibatches via ``_get_samples``
+        self.flatten()
+        # The parent, its fields flattened, yields minibatches of shuffled transitions via ``_get_samples``
         yield from super().get(batch_size)  # type: ignore[misc]
 
     def _get_samples(  # type: ignore[override]

@@ -32,9 +32,13 @@ def import_class(path_or_class: str | type) -> type:
 def actor_parameters(policy: ActorCriticPolicy) -> list[nn.Parameter]:
     """The parameters of an ``ActorCriticPolicy`` that shape its action distribution (value head excluded).
 
-    A features extractor shared with the value function is included: the actor depends on it.
+    A features extractor shared with the value function is included: the actor depends on it; so is the actor's
+    LSTM of an sb3-contrib recurrent policy.
     """
     modules = [policy.pi_features_extractor, policy.mlp_extractor.policy_net, policy.action_net]
+    lstm_actor = getattr(policy, "lstm_actor", None)
+    if isinstance(lstm_actor, nn.Module):
+        modules.append(lstm_actor)
     params = {id(param): param for module in modules for param in module.parameters()}
     if hasattr(policy, "log_std"):
         params[id(policy.log_std)] = policy.log_std
