@@ -90,9 +90,9 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
             predict, eval_env, deterministic, max_episodes=eval_episodes, max_interactions=None
         ).mean
 
-    trainee_return = score(lambda obs, det: model.predict(obs, deterministic=det)[0], False)
-    expert_return = score(lambda obs, det: model.predict_expert(obs, deterministic=det)[0], False)
-    expert_deterministic = score(lambda obs, det: model.predict_expert(obs, deterministic=det)[0], True)
+    trainee_return = score(model.predict, False)
+    expert_return = score(model.predict_expert, False)
+    expert_deterministic = score(model.predict_expert, True)
     return {
         "env": env_name,
         "trainee_key": trainee_key,

@@ -37,10 +37,7 @@ def main() -> None:
             if not path.is_file():
                 raise SystemExit(f"No expert at {path}: run the harness's rl_mdp runs first (see this script's help)")
             expert = PPO.load(path, device="cpu")
-
-            def predict(observation: dict, deterministic: bool, expert: PPO = expert) -> np.ndarray:
-                return expert.predict(observation, deterministic=deterministic)[0]
-
+            predict = expert.predict
             env = config.make_vec_env(n_envs=16, seed=10_000 + seed, eval_env=True)
             short = [evaluate_returns(predict, env, False, 500, 2000) for _ in range(args.repeats)]
             means = np.array([result.mean for result in short])

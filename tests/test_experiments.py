@@ -357,8 +357,8 @@ class _FixedLength(gym.Env):
 def test_balanced_evaluation_counts_long_episodes_equally():
     env = DummyVecEnv([lambda: _FixedLength(1), lambda: _FixedLength(10)])
 
-    def predict(observation, deterministic):
-        return np.zeros(2, dtype=int)
+    def predict(observation, state, episode_start, deterministic):
+        return np.zeros(2, dtype=int), None
 
     first_to_end = evaluate_returns(predict, env, max_episodes=10, max_interactions=None)
     assert list(first_to_end.returns) == [1.0] * 10  # the short episodes end first: the long one is left out

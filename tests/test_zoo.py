@@ -24,12 +24,14 @@ import torch as th
 import yaml
 from optuna.trial import TrialState
 from rl_zoo3.utils import SimpleLinearSchedule
+from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecNormalize
 
 import a2d_envs
 from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
+from sb3_a2d.experiments.families import MEMORY
 from sb3_a2d.zoo import (
     ZOO_ALGORITHMS,
     config_folder,
@@ -178,6 +180,16 @@ def test_every_yaml_entry_builds(algo, env_id):
             extractor = model.trainee.features_extractor if algo == "a2d" else model.policy.pi_features_extractor
             assert isinstance(extractor, SmallCNNCombinedExtractor)
         return
+    if env_id in a2d_envs.MEMORY_IDS:
+        # The trainee reads the compact view; the recurrent ones through an LSTM, the others see one step
+        if algo in ("a2d", "recurrent_a2d"):
+            assert list(model.trainee.observation_space.spaces) == ["compact"]
+            assert list(model.expert.observation_space.spaces) == ["state"]
+            assert isinstance(model.trainee, RecurrentActorCriticPolicy) == (algo == "recurrent_a2d")
+        elif algo == "ppo_lstm":
+            assert list(model.observation_space.spaces) == ["compact"]
+            assert isinstance(model.policy, RecurrentActorCriticPolicy)
+        return
     # Every policy that reads the image does so through the small CNN
     if algo in ("a2d", "a2d_trpo"):
         assert list(model.trainee.observation_space.spaces) == ["image"]
@@ -198,12 +210,18 @@ def test_every_yaml_entry_builds(algo, env_id):
 
 def test_every_env_has_an_entry_for_every_algorithm():
     every_id = set(a2d_envs.GRIDWORLD_IDS) | set(a2d_envs.DRIVING_IDS) | set(a2d_envs.EXTERNAL_IDS)
-    for algo in ("ppo", "asym_ppo"):
-        assert {env_id for name, env_id in yaml_entries() if name == algo} == every_id
+    # The memory suite's envs have the entries of its methods (RL (MDP), A2D, RecurrentA2D, RecurrentPPO)
+    memory_ids = {config.env_id for config in MEMORY.envs.values()}
+
+    def ids(algo: str) -> set[str]:
+        return {env_id for name, env_id in yaml_entries() if name == algo}
+
+    assert ids("ppo") == every_id | memory_ids
+    assert ids("asym_ppo") == every_id
     # A2D's: the gridworlds with the TRPO expert update, the other envs with the PPO one
-    a2d_ids = {env_id for name, env_id in yaml_entries() if name == "a2d"}
-    a2d_trpo_ids = {env_id for name, env_id in yaml_entries() if name == "a2d_trpo"}
-    assert a2d_trpo_ids == set(a2d_envs.GRIDWORLD_IDS) and a2d_ids == every_id - a2d_trpo_ids
+    assert ids("a2d_trpo") == set(a2d_envs.GRIDWORLD_IDS)
+    assert ids("a2d") == (every_id - ids("a2d_trpo")) | memory_ids
+    assert ids("recurrent_a2d") == ids("ppo_lstm") == memory_ids
 
 
 def test_normalization_never_touches_images():

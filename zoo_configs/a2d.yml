@@ -72,3 +72,17 @@ a2d_envs/CartPole-HiddenVelocity-v0:
 a2d_envs/Pendulum-HiddenVelocity-v0:
   <<: *external
   n_timesteps: !!float 2e5
+
+# Tiger Door Memory with a feed-forward trainee: the baseline of recurrent_a2d.yml's entry, with the same settings
+# (see there); with `frame_stack: 4` the trainee sees the last 4 views, one fewer than the memory the task needs.
+a2d_envs/TigerDoorMemory-v0:
+  n_timesteps: !!float 2e5
+  policy: MultiInputPolicy
+  expert_keys: [state]
+  trainee_keys: [compact]
+  expert_reads_trainee_keys: false
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  n_envs: 8
+  n_steps: 256

@@ -37,6 +37,9 @@ a2d_envs/TigerDoor2-v0:
 a2d_envs/TigerDoor3-v0:
   <<: *gridworld
 
+a2d_envs/TigerDoorMemory-v0:
+  <<: *gridworld
+
 # The occluded-pedestrian scenario: RL (image), and RL (MDP) with --env-kwargs observation_keys:"['state']";
 # A2D's rollout shape (8 envs x 128 steps), its minibatches of 64 and constant learning rate (the values the
 # driving comparison was measured with), and 4-px patches for the 48x48 image.

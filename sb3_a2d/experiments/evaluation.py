@@ -8,8 +8,10 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
-#: ``predict(observation, deterministic) -> actions`` on a batch of VecEnv observations
-Predict = Callable[[dict, bool], np.ndarray]
+#: SB3's ``predict(observation, state, episode_start, deterministic) -> (actions, state)`` on a batch of VecEnv
+#: observations (``model.predict``, ``policy.predict``): a recurrent policy gets its state back and the episode
+#: starts, a feed-forward one ignores them
+Predict = Callable[[dict, Any, np.ndarray, bool], tuple[np.ndarray, Any]]
 
 
 @dataclass
@@ -54,7 +56,8 @@ def evaluate_returns(
     The env is reset first, so consecutive evaluations on one seeded env see fresh episodes. A policy that never
     ends an episode within ``max_interactions`` yields no returns: the env's own time limit bounds every episode.
 
-    :param predict: The policy, on a batch of observations
+    :param predict: The policy's ``predict``, with SB3's signature (e.g. ``model.predict``); its state (a recurrent
+        policy's) is carried from step to step and reset where an episode starts
     :param env: The evaluation VecEnv (its episodes must be bounded by a time limit)
     :param deterministic: Whether the policy acts deterministically
     :param max_episodes: Episodes after which to stop
@@ -67,13 +70,15 @@ def evaluate_returns(
     quota = -(-max_episodes // env.num_envs) if balanced else max_episodes
     wanted = quota * env.num_envs if balanced else max_episodes
     observation = env.reset()
+    state, episode_starts = None, np.ones(env.num_envs, dtype=bool)
     running = np.zeros(env.num_envs)
     counts = np.zeros(env.num_envs, dtype=int)
     returns: list[float] = []
     interactions = 0
     while len(returns) < wanted and (max_interactions is None or interactions < max_interactions):
-        actions = predict(observation, deterministic)
+        actions, state = predict(observation, state, episode_starts, deterministic)
         observation, rewards, dones, _ = env.step(actions)
+        episode_starts = dones
         interactions += env.num_envs
         running += rewards
         for index in np.flatnonzero(dones):
@@ -103,9 +108,7 @@ def evaluate_model(
     if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
         sync_envs_normalization(model.get_env(), eval_env)
 
-    def trainee(observation: dict, deterministic: bool) -> np.ndarray:
-        return model.predict(observation, deterministic=deterministic)[0]
-
+    trainee = model.predict
     stochastic = evaluate_returns(trainee, eval_env, False, max_episodes, max_interactions, balanced)
     deterministic = evaluate_returns(trainee, eval_env, True, min(100, max_episodes), max_interactions, balanced)
     row = {
@@ -118,12 +121,10 @@ def evaluate_model(
         "beta": float("nan"),
     }
     if isinstance(model, A2DAlgorithm):
-
-        def expert(observation: dict, deterministic: bool) -> np.ndarray:
-            return model.predict_expert(observation, deterministic=deterministic)[0]
-
         row.update(
-            expert_return=evaluate_returns(expert, eval_env, False, max_episodes, max_interactions, balanced).mean,
+            expert_return=evaluate_returns(
+                model.predict_expert, eval_env, False, max_episodes, max_interactions, balanced
+            ).mean,
             divergence=model.divergence,
             beta=model.beta,
         )

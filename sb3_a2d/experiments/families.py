@@ -271,5 +271,41 @@ EXTERNAL = Family(
     expert_budget=None,
 )
 
+# ----- memory: POMDPs in which the trainee must remember what it saw -----
+
+_MEMORY_TRAINEE = {"expert_keys": ["state"], "trainee_keys": ["view"]}
+_MEMORY_METHODS: dict[str, Method] = {
+    "recurrent_a2d": Method("A2D (LSTM)", "recurrent_a2d", ("state", "view"), _MEMORY_TRAINEE),
+    "a2d": Method("A2D (feed-forward)", "a2d", ("state", "view"), _MEMORY_TRAINEE),
+    # rl-zoo's frame_stack wraps the env in VecFrameStack, which stacks every key; the expert reads the state alone
+    "a2d_stack4": Method("A2D (4 frames)", "a2d", ("state", "view"), {**_MEMORY_TRAINEE, "frame_stack": 4}),
+    "recurrent_ppo": Method("RecurrentPPO (view)", "ppo_lstm", ("view",)),
+    # The paper's AIL with a recurrent trainee: it imitates the frozen RL (MDP) expert
+    "recurrent_ail": Method(
+        "AIL (LSTM)", "recurrent_a2d", ("state", "view"), {**_MEMORY_TRAINEE, "train_expert": False}, expert="rl_mdp"
+    ),
+    "rl_mdp": Method("RL (MDP)", "ppo", ("state",), sees_state=True),
+}
+
+MEMORY = Family(
+    name="memory",
+    envs={
+        # Its returns lie between -300 (the tiger at the last of 100 steps) and the MDP optimum 12; the
+        # trainee's view is the `compact` key
+        "TigerDoorMemory": EnvConfig("a2d_envs/TigerDoorMemory-v0", (-300.0, 12.0), key_map={"view": "compact"}),
+    },
+    methods=_MEMORY_METHODS,
+    groups={"all": tuple(_MEMORY_METHODS)},
+    default_methods="all",
+    # The gridworld protocol: the stochastic policy over at most 500 episodes or 2000 interactions
+    eval_freq=20_480,
+    eval_interactions=2000,
+    eval_episodes=500,
+    final_eval_episodes=2000,
+    balanced_eval=False,
+    # AIL imitates the expert RL (MDP) ends with
+    expert_budget=None,
+)
+
 #: ``--suite`` -> family
-FAMILIES: dict[str, Family] = {family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL)}
+FAMILIES: dict[str, Family] = {family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL, MEMORY)}

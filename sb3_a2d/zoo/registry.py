@@ -22,6 +22,7 @@ ZOO_ALGORITHMS: dict[str, str] = {
     "a2d": "sb3_a2d.A2D",
     "a2d_trpo": "sb3_a2d.A2DTRPO",
     "asym_ppo": "sb3_a2d.AsymmetricPPO",
+    "recurrent_a2d": "sb3_a2d.RecurrentA2D",
 }
 
 Sampler = Callable[[optuna.Trial, int, int, dict], dict[str, Any]]
@@ -33,6 +34,8 @@ Converter = Callable[[dict[str, Any]], dict[str, Any]]
 ZOO_SAMPLERS: dict[str, tuple[Sampler, Converter]] = {
     "a2d": (sample_a2d_params, convert_a2d_params),
     "a2d_trpo": (sample_a2d_trpo_params, convert_a2d_params),
+    # A2D's search space: the PPO update's arguments are RecurrentA2D's too
+    "recurrent_a2d": (sample_a2d_params, convert_a2d_params),
     # PPO's search space: AsymmetricPPO takes PPO's arguments, its actor/critic keys stay the YAML entry's
     "asym_ppo": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params),
 }

@@ -1,0 +1,16 @@
+# sb3-contrib's RecurrentPPO (rl-zoo's `ppo_lstm`) on the trainee's view alone: the baseline that a recurrent A2D
+# trainee must beat, with the same LSTM, discount and rollout shape as recurrent_a2d.yml's entries. Envs that are
+# not here take rl-zoo's own hyperparams/ppo_lstm.yml.
+
+a2d_envs/TigerDoorMemory-v0:
+  n_timesteps: !!float 2e5
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [compact]
+  n_envs: 8
+  n_steps: 256
+  batch_size: 256
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  policy_kwargs: "dict(lstm_hidden_size=64)"

@@ -1,0 +1,25 @@
+# A2D with a recurrent trainee (sb3_a2d.RecurrentA2D: the PPO expert update, an sb3-contrib LSTM trainee) through
+# rl-zoo: `python -m sb3_a2d.train --algo recurrent_a2d --env <id>`. For POMDPs in which what the trainee sees now
+# is not all it has seen (a2d_envs.MEMORY_IDS).
+#
+# Each entry holds only what is specific to its env; every other argument is the constructor's default. The
+# LSTM's arguments go in policy_kwargs' trainee_kwargs: the shared policy_kwargs also reach the feed-forward expert.
+
+# Tiger Door Memory: the button shows the doors only while the agent stands on it, and the trainee must remember
+# what it saw for the 4 moves back to the junction. The expert reads the privileged `state`, the trainee the
+# `compact` view. As for the other gridworlds (a2d_trpo.yml): the state is a one-hot of everything the views show,
+# so the expert does not read them; gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 are the paper's gridworld
+# values (episodes of up to 100 steps whose only rewards come at the end). A 64-unit LSTM holds the one bit of the
+# layout and where the agent has been.
+a2d_envs/TigerDoorMemory-v0:
+  n_timesteps: !!float 2e5
+  policy: MultiInputLstmPolicy
+  expert_keys: [state]
+  trainee_keys: [compact]
+  expert_reads_trainee_keys: false
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  n_envs: 8
+  n_steps: 256
+  policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64))"
