@@ -29,7 +29,7 @@ from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecNormalize
 
 import a2d_envs
-from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO
+from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO, RecurrentA2D
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 from sb3_a2d.experiments.families import MEMORY
 from sb3_a2d.zoo import (
@@ -470,3 +470,49 @@ def test_wheel_ships_the_zoo_configs(tmp_path):
         "sb3_a2d/train.py",
     ):
         assert module in names
+
+
+def test_recurrent_a2d_trains_resumes_enjoys_and_tunes(tmp_path, monkeypatch, capsys):
+    """The rl-zoo toolbox with a recurrent trainee: train, load, resume with -i, enjoy (which carries the LSTM
+    state), and an optimisation trial."""
+    memory = "a2d_envs/TigerDoorMemory-v0"
+    tiny = [
+        "--env", memory, "-n", "128", "--seed", "0", "--num-threads", "1", "--env-kwargs", "max_steps:10",
+        "-params", "n_envs:2", "n_steps:32", "batch_size:32", "n_epochs:1", "imitation_buffer_size:128",
+        "policy_kwargs:dict(trainee_kwargs=dict(lstm_hidden_size=8))",
+    ]  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    n_threads = th.get_num_threads()
+    try:
+        train(["--algo", "recurrent_a2d", *tiny, "--eval-freq", "32", "--eval-episodes", "2", "--no-progress"])
+        run_folder = tmp_path / "logs" / "recurrent_a2d" / "a2d_envs-TigerDoorMemory-v0_1"
+        model = RecurrentA2D.load(run_folder / "a2d_envs-TigerDoorMemory-v0.zip", device="cpu")
+        assert model.num_timesteps == 128 and model._n_iterations == 2
+        assert model.trainee.lstm_actor.hidden_size == 8 and model.trainee_keys == ("compact",)
+        assert list(np.load(run_folder / "evaluations.npz")["timesteps"]) == [32, 64, 96, 128]
+
+        train(["--algo", "recurrent_a2d", *tiny, "--eval-freq", "-1", "--no-progress", "-i",
+               str(run_folder / "a2d_envs-TigerDoorMemory-v0.zip")])  # fmt: skip
+        resumed = RecurrentA2D.load(
+            run_folder.parent / "a2d_envs-TigerDoorMemory-v0_2" / "a2d_envs-TigerDoorMemory-v0.zip", device="cpu"
+        )
+        assert resumed._n_iterations == 4 and resumed.beta == pytest.approx(0.8**4)
+        capsys.readouterr()
+
+        # enjoy replays the trainee on the compact view alone
+        enjoy(["--algo", "recurrent_a2d", "--env", memory, "--exp-id", "1", "-n", "40", "--no-render",
+               "--env-kwargs", "observation_keys:['compact']", "max_steps:10"])  # fmt: skip
+        output = capsys.readouterr().out
+        rewards = [float(line.split(":")[1]) for line in output.splitlines() if line.startswith("Episode Reward")]
+        assert len(rewards) >= 4 and all(-120.0 <= reward <= 18.0 for reward in rewards)
+
+        storage = tmp_path / "study.log"
+        train(["--algo", "recurrent_a2d", *tiny, "-optimize", "--n-trials", "1", "--n-evaluations", "1",
+               "--eval-episodes", "2", "--sampler", "random", "--pruner", "none", "--no-optim-plots",
+               "--storage", str(storage), "--study-name", "recurrent"])  # fmt: skip
+    finally:
+        th.set_num_threads(n_threads)
+    backend = optuna.storages.journal.JournalFileBackend(str(storage))
+    study = optuna.load_study(study_name="recurrent", storage=optuna.storages.JournalStorage(backend))
+    (trial,) = study.get_trials(states=(TrialState.COMPLETE,))
+    assert -120.0 <= trial.value <= 18.0

@@ -145,8 +145,9 @@ class A2DExperimentManager(ExperimentManager):
             f"-f {self.log_folder}{exp_id_flag} --no-render"
         )
         if self.is_a2d:
+            kind = f"a {type(model.trainee).__name__}"
             lines.append(
-                f"  {'deploy:':<16} {type(model).__name__}.load({model_path!r}).save_trainee('trainee')  # a plain SB3 "
-                "policy on the trainee's keys"
+                f"  {'deploy:':<16} {type(model).__name__}.load({model_path!r}).save_trainee('trainee')  # {kind} "
+                "on the trainee's keys"
             )
         print("\n".join(lines))
