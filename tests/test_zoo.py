@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 import a2d_envs
 from sb3_a2d import A2D, A2DTRPO, AsymmetricPPO, RecurrentA2D
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
-from sb3_a2d.experiments.families import MEMORY
+from sb3_a2d.experiments.families import MEMORY, MEMORY_DRIVING
 from sb3_a2d.zoo import (
     ZOO_ALGORITHMS,
     config_folder,
@@ -181,13 +181,14 @@ def test_every_yaml_entry_builds(algo, env_id):
             assert isinstance(extractor, SmallCNNCombinedExtractor)
         return
     if env_id in a2d_envs.MEMORY_IDS:
-        # The trainee reads the compact view; the recurrent ones through an LSTM, the others see one step
+        # The trainee reads the view (compact, or the driving image); the recurrent ones through an LSTM
+        view = "image" if "OccludedPedestrian" in env_id else "compact"
         if algo in ("a2d", "recurrent_a2d"):
-            assert list(model.trainee.observation_space.spaces) == ["compact"]
+            assert list(model.trainee.observation_space.spaces) == [view]
             assert list(model.expert.observation_space.spaces) == ["state"]
             assert isinstance(model.trainee, RecurrentActorCriticPolicy) == (algo == "recurrent_a2d")
         elif algo == "ppo_lstm":
-            assert list(model.observation_space.spaces) == ["compact"]
+            assert list(model.observation_space.spaces) == [view]
             assert isinstance(model.policy, RecurrentActorCriticPolicy)
         return
     # Every policy that reads the image does so through the small CNN
@@ -211,7 +212,7 @@ def test_every_yaml_entry_builds(algo, env_id):
 def test_every_env_has_an_entry_for_every_algorithm():
     every_id = set(a2d_envs.GRIDWORLD_IDS) | set(a2d_envs.DRIVING_IDS) | set(a2d_envs.EXTERNAL_IDS)
     # The memory suite's envs have the entries of its methods (RL (MDP), A2D, RecurrentA2D, RecurrentPPO)
-    memory_ids = {config.env_id for config in MEMORY.envs.values()}
+    memory_ids = {config.env_id for family in (MEMORY, MEMORY_DRIVING) for config in family.envs.values()}
 
     def ids(algo: str) -> set[str]:
         return {env_id for name, env_id in yaml_entries() if name == algo}

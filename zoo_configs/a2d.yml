@@ -86,3 +86,9 @@ a2d_envs/TigerDoorMemory-v0:
   ent_coef: 0.01
   n_envs: 8
   n_steps: 256
+
+# The glimpse scenario with a feed-forward trainee: the baseline of recurrent_a2d.yml's entry (the driving
+# entries' settings above).
+a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
+  <<: *driving
+  n_timesteps: !!float 2e5

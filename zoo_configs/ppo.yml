@@ -54,6 +54,10 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
 a2d_envs/OccludedPedestrian-v0:
   <<: *driving
 
+a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
+  <<: *driving
+  n_timesteps: !!float 2e5
+
 # The external suite: SB3's PPO defaults, with A2D's rollout shape (8 envs x 256 steps) so that both gather the
 # same interactions per update, on the trainee's `view` alone (PPO on the view; RL (MDP) with
 # --env-kwargs observation_keys:"['state']"). The budgets are the suite's, the same as A2D's.

@@ -14,3 +14,16 @@ a2d_envs/TigerDoorMemory-v0:
   gae_lambda: 0.9
   ent_coef: 0.01
   policy_kwargs: "dict(lstm_hidden_size=64)"
+
+a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
+  n_timesteps: !!float 2e5
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [image]
+  n_envs: 8
+  n_steps: 128
+  batch_size: 64
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  policy_kwargs: "dict(lstm_hidden_size=64, features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4))"

@@ -23,3 +23,20 @@ a2d_envs/TigerDoorMemory-v0:
   n_envs: 8
   n_steps: 256
   policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64))"
+
+# The occluded pedestrian with a glimpse (highway-env; `pip install -e ".[driving]"`): the child shows itself for a
+# moment, hides, then runs out, and a driver that remembers the glimpse can stop in time. The expert reads the
+# privileged `state`, the trainee the 48x48 `image` through the small CNN (4-px patches, the child's size) into
+# its LSTM; the other settings are the driving entries' (a2d.yml).
+a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
+  n_timesteps: !!float 2e5
+  policy: MultiInputLstmPolicy
+  expert_keys: [state]
+  trainee_keys: [image]
+  expert_reads_trainee_keys: false
+  gamma: 0.995
+  gae_lambda: 0.9
+  ent_coef: 0.01
+  n_envs: 8
+  n_steps: 128
+  policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64, features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4)))"

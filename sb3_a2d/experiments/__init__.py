@@ -17,11 +17,32 @@ The runner's names are imported on first use, so that reading the families' data
 
 from typing import Any
 
-from sb3_a2d.experiments.families import DRIVING, EXTERNAL, FAMILIES, GRIDWORLD, MEMORY, EnvConfig, Family, Method
+from sb3_a2d.experiments.families import (
+    DRIVING,
+    EXTERNAL,
+    FAMILIES,
+    GRIDWORLD,
+    MEMORY,
+    MEMORY_DRIVING,
+    EnvConfig,
+    Family,
+    Method,
+)
 
 _RUNNER_NAMES = ("RunSpec", "plan_runs", "run", "run_all", "resolve")
 
-__all__ = ["DRIVING", "EXTERNAL", "FAMILIES", "GRIDWORLD", "MEMORY", "EnvConfig", "Family", "Method", *_RUNNER_NAMES]
+__all__ = [
+    "DRIVING",
+    "EXTERNAL",
+    "FAMILIES",
+    "GRIDWORLD",
+    "MEMORY",
+    "MEMORY_DRIVING",
+    "EnvConfig",
+    "Family",
+    "Method",
+    *_RUNNER_NAMES,
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -11,11 +11,17 @@ EVAL_SEED = 10_000
 
 
 def evaluate_driving(
-    predict: Callable[[dict, bool], Any], env_id: str, keys: Sequence[str], episodes: int, deterministic: bool
+    predict: Callable[[dict, Any, np.ndarray, bool], tuple[Any, Any]],
+    env_id: str,
+    keys: Sequence[str],
+    episodes: int,
+    deterministic: bool,
 ) -> dict[str, float]:
-    """Drive ``episodes`` seeded episodes with ``predict(observation, deterministic) -> action``.
+    """Drive ``episodes`` seeded episodes with a policy's ``predict``.
 
-    :param predict: The policy, on one observation
+    :param predict: The policy's ``predict(observation, state, episode_start, deterministic) -> (action, state)``
+        (SB3's signature, e.g. ``model.predict``), on one observation; a recurrent policy's state is carried
+        through each episode
     :param env_id: A driving id
     :param keys: Observation keys the policy reads
     :param episodes: Number of episodes
@@ -30,8 +36,11 @@ def evaluate_driving(
     for episode in range(episodes):
         observation, info = env.reset(seed=EVAL_SEED + episode)
         total = 0.0
+        state, episode_start = None, np.ones(1, dtype=bool)
         while True:
-            observation, reward, terminated, truncated, info = env.step(predict(observation, deterministic))
+            action, state = predict(observation, state, episode_start, deterministic)
+            episode_start = np.zeros(1, dtype=bool)
+            observation, reward, terminated, truncated, info = env.step(action)
             total += float(reward)
             if terminated or truncated:
                 break

@@ -307,5 +307,27 @@ MEMORY = Family(
     expert_budget=None,
 )
 
+# The memory suite's methods on the driving scenario in which the child is seen for a moment and hidden again
+# before it crosses, with the driving suite's protocol: few, short evaluations during training, and the paper's
+# driving metrics (child collisions, completed routes) on seeded episodes at the end
+MEMORY_DRIVING = Family(
+    name="memory_driving",
+    envs={
+        "OccludedPedestrianGlimpseDiscrete": EnvConfig(
+            "a2d_envs/OccludedPedestrianGlimpseDiscrete-v0", key_map={"view": "image"}, requires=_HIGHWAY
+        ),
+    },
+    methods=_MEMORY_METHODS,
+    groups={"all": tuple(_MEMORY_METHODS)},
+    default_methods="all",
+    eval_freq=DRIVING.eval_freq,
+    eval_interactions=DRIVING.eval_interactions,
+    eval_episodes=DRIVING.eval_episodes,
+    final_eval_episodes=DRIVING.final_eval_episodes,
+    balanced_eval=DRIVING.balanced_eval,
+    expert_budget=None,
+    final_evaluation="driving",
+)
+
 #: ``--suite`` -> family
-FAMILIES: dict[str, Family] = {family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL, MEMORY)}
+FAMILIES: dict[str, Family] = {family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL, MEMORY, MEMORY_DRIVING)}

@@ -495,7 +495,7 @@ def build_model(
             "seconds": round(time.perf_counter() - start, 1),
         }
         scores = evaluate_driving(
-            lambda obs, det: expert.predict(obs, deterministic=det)[0],
+            expert.predict,
             config.env_id,
             ("state",),
             spec.final_eval_episodes,
@@ -560,12 +560,8 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
     env_id = family.envs[spec.env].env_id
     keys, _ = family.method_settings(spec.method, spec.env)
     scores = {
-        "deterministic": evaluate_driving(
-            lambda obs, det: model.predict(obs, deterministic=det)[0], env_id, keys, spec.final_eval_episodes, True
-        ),
-        "stochastic": evaluate_driving(
-            lambda obs, det: model.predict(obs, deterministic=det)[0], env_id, keys, spec.final_eval_episodes, False
-        ),
+        "deterministic": evaluate_driving(model.predict, env_id, keys, spec.final_eval_episodes, True),
+        "stochastic": evaluate_driving(model.predict, env_id, keys, spec.final_eval_episodes, False),
     }
     row = {
         "trainee_return": scores["stochastic"]["return"],
@@ -578,7 +574,7 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
     }
     if isinstance(model, A2DAlgorithm):
         scores["expert"] = evaluate_driving(
-            lambda obs, det: model.predict_expert(obs, deterministic=det)[0],
+            model.predict_expert,
             env_id,
             keys,
             spec.final_eval_episodes,

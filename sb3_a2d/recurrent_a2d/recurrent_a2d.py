@@ -144,19 +144,23 @@ class RecurrentA2D(A2D):
         episode_starts = th.as_tensor(starts, dtype=th.float32, device=self.device)
         return self.trainee.predict_values(trainee_obs, vf_states, episode_starts).flatten()  # type: ignore[arg-type]
 
+    def _recurrent_mixture_value(
+        self, obs: PyTorchObs, vf_states: tuple[th.Tensor, ...], starts: np.ndarray
+    ) -> th.Tensor:
+        """V_beta = beta V_theta(s) + (1 - beta) V_psi(b), the trainee's value from its LSTM states ``vf_states``."""
+        expert_value = self.expert.predict_values(self.policy.expert_observation(obs)).flatten()
+        trainee_value = self._trainee_value(self.policy.trainee_observation(obs), vf_states, starts)
+        return self.beta * expert_value + (1.0 - self.beta) * trainee_value
+
     def _terminal_value(self, terminal_obs: PyTorchObs, env_index: int) -> float:
         # The episode goes on from the state after this step (as RecurrentPPO bootstraps a truncation)
         assert self._last_lstm_states is not None
         vf_states = tuple(state[:, env_index : env_index + 1, :].contiguous() for state in self._last_lstm_states.vf)
-        expert_value = self.expert.predict_values(self.policy.expert_observation(terminal_obs)).flatten()
-        trainee_value = self._trainee_value(self.policy.trainee_observation(terminal_obs), vf_states, np.zeros(1))
-        return (self.beta * expert_value + (1.0 - self.beta) * trainee_value)[0].item()
+        return self._recurrent_mixture_value(terminal_obs, vf_states, np.zeros(1))[0].item()
 
     def _last_mixture_values(self, obs: PyTorchObs, dones: np.ndarray) -> th.Tensor:
         assert self._last_lstm_states is not None
-        expert_value = self.expert.predict_values(self.policy.expert_observation(obs)).flatten()
-        trainee_value = self._trainee_value(self.policy.trainee_observation(obs), self._last_lstm_states.vf, dones)
-        return self.beta * expert_value + (1.0 - self.beta) * trainee_value
+        return self._recurrent_mixture_value(obs, self._last_lstm_states.vf, dones)
 
     def _add_to_imitation_buffer(self, rollout_buffer: A2DRolloutBuffer) -> None:
         assert isinstance(rollout_buffer, RecurrentA2DRolloutBuffer)
