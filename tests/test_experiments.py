@@ -224,6 +224,28 @@ def test_external_suite_is_built_from_the_zoo_entries():
             assert entries["a2d_defaults"].hyperparams["policy_kwargs"] == entries["a2d"].hyperparams["policy_kwargs"]
 
 
+@pytest.mark.parametrize(
+    ("suite", "env", "view"),
+    [("memory", "TigerDoorMemory", "compact"), ("memory_driving", "OccludedPedestrianGlimpseDiscrete", "image")],
+)
+def test_memory_suites_are_built_from_the_zoo_entries(suite, env, view):
+    entries = {method: resolve(suite, env, method) for method in FAMILIES[suite].methods}
+    assert entries["recurrent_a2d"].algo == "recurrent_a2d" and entries["recurrent_ppo"].algo == "ppo_lstm"
+    for method in ("recurrent_a2d", "a2d", "a2d_stack4", "recurrent_ail"):
+        assert entries[method].hyperparams["trainee_keys"] == [view]
+        assert entries[method].config.env_kwargs == {"observation_keys": ["state", view]}
+    assert entries["recurrent_ppo"].config.env_kwargs == {"observation_keys": [view]}
+    assert entries["rl_mdp"].config.env_kwargs == {"observation_keys": ["state"]}
+    # Only the stacked baseline sees past frames without a memory of its own
+    assert {method: resolved.config.frame_stack for method, resolved in entries.items()} == {
+        method: 4 if method == "a2d_stack4" else None for method in entries
+    }
+    assert entries["recurrent_ail"].hyperparams["train_expert"] is False
+    assert FAMILIES[suite].methods["recurrent_ail"].needs_expert
+    # One budget for every method of the env
+    assert len({resolved.config.n_timesteps for resolved in entries.values()}) == 1
+
+
 def test_every_family_method_resolves():
     # The report compares every run with what its entry resolves to today: every (env, method) must resolve
     for family in FAMILIES.values():
