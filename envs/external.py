@@ -39,6 +39,7 @@ def make_minigrid(
     actions: Sequence[int] | None = None,
     n_stack: int = 1,
     observation_keys: Sequence[str] | None = None,
+    state_frame: str = "egocentric",
     **env_kwargs: Any,
 ) -> MiniGridPrivileged:
     """Make a MiniGrid env and wrap it in :class:`~a2d_envs.wrappers.MiniGridPrivileged`.
@@ -50,6 +51,8 @@ def make_minigrid(
     :param actions: MiniGrid action ids the agent may use; ``None`` keeps all seven
     :param n_stack: number of frames of the view to stack (1: no stacking)
     :param observation_keys: keys to return; ``None`` returns the state and the view
+    :param state_frame: frame of the state's grid, ``"egocentric"`` or ``"absolute"``
+        (see :func:`~a2d_envs.wrappers.minigrid_state`)
     :param env_kwargs: passed to the MiniGrid env (e.g. ``max_steps``, ``render_mode``)
     :return: the wrapped env
     """
@@ -66,7 +69,13 @@ def make_minigrid(
         )
     env = gym.make(env_id, agent_view_size=int(agent_view_size), **env_kwargs).unwrapped
     return MiniGridPrivileged(
-        env, view=view, tile_size=tile_size, actions=actions, observation_keys=observation_keys, n_stack=n_stack
+        env,
+        view=view,
+        tile_size=tile_size,
+        actions=actions,
+        observation_keys=observation_keys,
+        n_stack=n_stack,
+        state_frame=state_frame,
     )
 
 

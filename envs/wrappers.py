@@ -335,25 +335,65 @@ def _check_actions(actions: Sequence[int], n_actions: int) -> tuple[int, ...]:
     return tuple(ids)
 
 
-def minigrid_state(unwrapped: gym.Env) -> np.ndarray:
+#: Frames of :func:`minigrid_state`'s grid
+MINIGRID_STATE_FRAMES = ("egocentric", "absolute")
+
+
+def _minigrid_state_grid_shape(width: int, height: int, frame: str = "egocentric") -> tuple[int, int]:
+    """The shape (in cells) of :func:`minigrid_state`'s grid for a ``width x height`` MiniGrid.
+
+    :param width: the grid's width
+    :param height: the grid's height
+    :param frame: ``"egocentric"`` (a square of side ``2 * max(width, height) - 1``, which holds the whole grid
+        wherever the agent stands) or ``"absolute"`` (the grid itself)
+    :return: the number of cells along the first and second axes
+    """
+    if frame == "absolute":
+        return width, height
+    side = 2 * max(width, height) - 1
+    return side, side
+
+
+def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric") -> np.ndarray:
     """The full MiniGrid state as a flat ``float32`` vector in [0, 1].
 
     Made of three parts, each MiniGrid encoding divided by 10:
 
-    - ``grid.encode()`` (``width x height x 3``: object type, colour, state per cell) with the agent drawn in at
-      ``agent_pos`` as ``[10, 0, agent_dir]``, as MiniGrid's ``FullyObsWrapper`` does;
-    - the agent's direction, one-hot (4);
+    - ``grid.encode()`` (object type, colour, state per cell) with the agent drawn in at ``agent_pos`` as
+      ``[10, 0, agent_dir]``, as MiniGrid's ``FullyObsWrapper`` does. With ``frame="egocentric"`` (the default)
+      the grid is seen from the agent, as MiniGrid's own partial view is: placed in a square of side
+      ``2 * max(width, height) - 1`` with the agent at its centre, rotated so that the agent faces towards
+      decreasing second index (MiniGrid's "up": the cell in front of the agent is ``[c, c - 1]``, ``c`` the
+      centre), cells outside the grid zero (MiniGrid's "unseen"). Nothing is lost (every cell is in the square,
+      and the walls' places give the agent's position), but what the agent must react to (what lies ahead, left,
+      right) is then the same input wherever it stands and whichever way it faces. In absolute coordinates
+      (``frame="absolute"``, the grid as it is) a policy or value network must learn each such rule again for
+      every position and direction; learning from that grid (a PPO policy or critic, A2D's expert) settled on
+      some seeds into avoiding lava without ever reaching the goal, where the same learners on the partial view
+      did not.
+    - the agent's direction, one-hot (4), in both frames;
     - the carried object's encoding (3; zeros when nothing is carried): picking an object up removes it from the
       grid (``agent.carrying`` holds it), so without this part a key in hand would be indistinguishable from no key.
 
     :param unwrapped: a ``minigrid.minigrid_env.MiniGridEnv`` after reset
-    :return: the state, of length ``width * height * 3 + 4 + 3``
+    :param frame: ``"egocentric"`` or ``"absolute"`` (see above)
+    :return: the state, of length ``rows * columns * 3 + 4 + 3`` (rows, columns: the grid, or the square around it)
     """
+    if frame not in MINIGRID_STATE_FRAMES:
+        raise ValueError(f"frame must be one of {MINIGRID_STATE_FRAMES}, got {frame!r}")
     grid = unwrapped.grid.encode()
     x, y = int(unwrapped.agent_pos[0]), int(unwrapped.agent_pos[1])
-    grid[x, y] = (_MINIGRID_AGENT_TYPE, 0, int(unwrapped.agent_dir))
+    direction_index = int(unwrapped.agent_dir)
+    grid[x, y] = (_MINIGRID_AGENT_TYPE, 0, direction_index)
+    if frame == "egocentric":
+        side, _ = _minigrid_state_grid_shape(grid.shape[0], grid.shape[1], frame)
+        centre = side // 2
+        canvas = np.zeros((side, side, 3), dtype=grid.dtype)
+        canvas[centre - x : centre - x + grid.shape[0], centre - y : centre - y + grid.shape[1]] = grid
+        # MiniGrid's directions 0..3 are +x, +y, -x, -y; (3 - d) quarter turns bring direction d to -y
+        grid = np.rot90(canvas, (3 - direction_index) % _NUM_DIRECTIONS, axes=(0, 1))
     direction = np.zeros(_NUM_DIRECTIONS, dtype=np.float32)
-    direction[int(unwrapped.agent_dir)] = 1.0
+    direction[direction_index] = 1.0
     carried = np.zeros(_CARRIED_SIZE, dtype=np.float32)
     if unwrapped.carrying is not None:
         carried[:] = unwrapped.carrying.encode()
@@ -380,7 +420,8 @@ def minigrid_symbolic_view(obs: dict[str, Any]) -> np.ndarray:
 class MiniGridPrivileged(_PrivilegedDictWrapper):
     """A MiniGrid env with the full grid as the expert's ``"state"`` and the agent's partial view for the trainee.
 
-    - ``"state"``: :func:`minigrid_state` (the whole grid with the agent drawn in, its direction, what it carries);
+    - ``"state"``: :func:`minigrid_state` (the whole grid with the agent drawn in, seen from the agent by default,
+      its direction, what it carries);
     - ``view="symbolic"``: ``"view"`` = :func:`minigrid_symbolic_view` (the egocentric
       ``agent_view_size x agent_view_size`` encoding and the direction);
     - ``view="rgb"``: ``"image"`` = the egocentric view drawn by MiniGrid's own ``RGBImgPartialObsWrapper``, a
@@ -401,6 +442,9 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         ``("state", "image")`` (RGB); ``None`` returns both
     :param n_stack: number of frames of the view to concatenate along its last axis (1: no stacking), which gives
         a feed-forward trainee a short memory
+    :param state_frame: the frame of the state's grid, ``"egocentric"`` (centred on the agent and turned with it,
+        as the view is) or ``"absolute"`` (the grid as MiniGrid stores it); see :func:`minigrid_state` for why the
+        egocentric one is the default
     """
 
     def __init__(
@@ -411,6 +455,7 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         actions: Sequence[int] | None = None,
         observation_keys: Sequence[str] | None = None,
         n_stack: int = 1,
+        state_frame: str = "egocentric",
     ) -> None:
         import_minigrid()
         from minigrid.minigrid_env import MiniGridEnv
@@ -423,6 +468,9 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
             )
         if view not in ("symbolic", "rgb"):
             raise ValueError(f"view must be 'symbolic' or 'rgb', got {view!r}")
+        if state_frame not in MINIGRID_STATE_FRAMES:
+            raise ValueError(f"state_frame must be one of {MINIGRID_STATE_FRAMES}, got {state_frame!r}")
+        self.state_frame = state_frame
         if isinstance(tile_size, bool) or not isinstance(tile_size, (int, np.integer)) or tile_size < 1:
             raise ValueError(f"tile_size must be a positive integer (pixels per cell), got {tile_size!r}")
         view_size = int(env.unwrapped.agent_view_size)
@@ -443,7 +491,8 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         self.tile_size = int(tile_size)
 
         grid = env.unwrapped.grid
-        state_size = grid.width * grid.height * 3 + _NUM_DIRECTIONS + _CARRIED_SIZE
+        rows, columns = _minigrid_state_grid_shape(grid.width, grid.height, state_frame)
+        state_size = rows * columns * 3 + _NUM_DIRECTIONS + _CARRIED_SIZE
         state_space = spaces.Box(0.0, 1.0, (state_size,), dtype=np.float32)
         if view == "rgb":
             env = RGBImgPartialObsWrapper(env, tile_size=self.tile_size)
@@ -465,7 +514,7 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         self.action_space = spaces.Discrete(len(self.actions))
 
     def _state(self, obs: Any) -> np.ndarray:
-        return minigrid_state(self.env.unwrapped)
+        return minigrid_state(self.env.unwrapped, self.state_frame)
 
     def _view(self, obs: dict[str, Any]) -> np.ndarray:
         if self.view == "rgb":

@@ -41,14 +41,23 @@ MINIGRID_IDS = (LAVA_GAP, LAVA_CROSSING, DOOR_KEY, LAVA_GAP_RGB, MEMORY)
 CONTROL_IDS = (CARTPOLE, PENDULUM)
 ALL_IDS = MINIGRID_IDS + CONTROL_IDS
 
-# Per id: (view key, {key: (shape, dtype)}, action space); the MiniGrid state is the grid (width x height x 3),
-# the direction one-hot (4) and the carried object (3); a symbolic 3x3 view is 27 + 4
+# Per id: (view key, {key: (shape, dtype)}, action space); the MiniGrid state is the grid seen from the agent
+# (a square of side 2 * max(width, height) - 1, x 3), the direction one-hot (4) and the carried object (3); a
+# symbolic 3x3 view is 27 + 4
 SPEC: dict[str, tuple[str, dict[str, tuple[tuple[int, ...], Any]], spaces.Space]] = {
-    LAVA_GAP: ("view", {"state": ((7 * 7 * 3 + 7,), np.float32), "view": ((31,), np.float32)}, spaces.Discrete(3)),
-    LAVA_CROSSING: ("view", {"state": ((9 * 9 * 3 + 7,), np.float32), "view": ((31,), np.float32)}, spaces.Discrete(3)),
-    DOOR_KEY: ("view", {"state": ((5 * 5 * 3 + 7,), np.float32), "view": ((31,), np.float32)}, spaces.Discrete(5)),
-    LAVA_GAP_RGB: ("image", {"state": ((154,), np.float32), "image": ((36, 36, 3), np.uint8)}, spaces.Discrete(3)),
-    MEMORY: ("view", {"state": ((154,), np.float32), "view": ((4 * 31,), np.float32)}, spaces.Discrete(3)),
+    LAVA_GAP: ("view", {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((31,), np.float32)}, spaces.Discrete(3)),
+    LAVA_CROSSING: (
+        "view",
+        {"state": ((17 * 17 * 3 + 7,), np.float32), "view": ((31,), np.float32)},
+        spaces.Discrete(3),
+    ),
+    DOOR_KEY: ("view", {"state": ((9 * 9 * 3 + 7,), np.float32), "view": ((31,), np.float32)}, spaces.Discrete(5)),
+    LAVA_GAP_RGB: (
+        "image",
+        {"state": ((13 * 13 * 3 + 7,), np.float32), "image": ((36, 36, 3), np.uint8)},
+        spaces.Discrete(3),
+    ),
+    MEMORY: ("view", {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((4 * 31,), np.float32)}, spaces.Discrete(3)),
     CARTPOLE: ("view", {"state": ((4,), np.float32), "view": ((4 * 2,), np.float32)}, spaces.Discrete(2)),
     PENDULUM: (
         "view",
@@ -277,9 +286,10 @@ def test_symbolic_view_is_minigrid_observation(env_id):
         np.testing.assert_array_equal(obs["state"], minigrid_state(twin))
 
 
-def test_minigrid_state_encoding():
+def test_minigrid_state_encoding_absolute():
     pytest.importorskip("minigrid")
-    env = make(LAVA_GAP)
+    env = make(LAVA_GAP, state_frame="absolute")
+    assert env.observation_space["state"].shape == (7 * 7 * 3 + 7,)
     obs, _ = env.reset(seed=0)
     unwrapped = env.unwrapped
     grid = obs["state"][: 7 * 7 * 3].reshape(7, 7, 3)
@@ -294,6 +304,94 @@ def test_minigrid_state_encoding():
     goal_x, goal_y = 5, 5
     assert unwrapped.grid.get(goal_x, goal_y).type == "goal"
     assert grid[goal_x, goal_y, 0] == pytest.approx(0.8)
+    np.testing.assert_array_equal(obs["state"], minigrid_state(unwrapped, frame="absolute"))
+
+
+def _egocentric_grid(state: np.ndarray, side: int) -> np.ndarray:
+    """The grid part of an egocentric state, as MiniGrid's integer encodings."""
+    return np.rint(state[: side * side * 3].reshape(side, side, 3) * 10).astype(int)
+
+
+@pytest.mark.parametrize("env_id", (LAVA_GAP, LAVA_CROSSING, DOOR_KEY))
+def test_minigrid_state_egocentric(env_id):
+    # The default state is the absolute grid moved so that the agent is at the centre and turned so that it faces
+    # "up" (decreasing second index), for every position and direction of a random walk
+    pytest.importorskip("minigrid")
+    env = make(env_id)
+    unwrapped = env.unwrapped
+    width, height = unwrapped.width, unwrapped.height
+    side = 2 * max(width, height) - 1
+    centre = side // 2
+    assert env.observation_space["state"].shape == (side * side * 3 + 7,)
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=3)
+    directions = set()
+    for _ in range(300):
+        x, y, direction = int(unwrapped.agent_pos[0]), int(unwrapped.agent_pos[1]), int(unwrapped.agent_dir)
+        directions.add(direction)
+        grid = _egocentric_grid(obs["state"], side)
+        absolute = np.rint(minigrid_state(unwrapped, frame="absolute")[: width * height * 3] * 10)
+        absolute = absolute.reshape(width, height, 3).astype(int)
+        # The agent at the centre, drawn as MiniGrid's FullyObsWrapper draws it
+        assert grid[centre, centre].tolist() == [10, 0, direction]
+        # What is in front of the agent is just above it, whichever way it faces
+        front = unwrapped.grid.get(*unwrapped.front_pos)
+        assert grid[centre, centre - 1].tolist() == (list(front.encode()) if front is not None else [1, 0, 0])
+        # Turned back and moved back, it is the absolute grid, with zeros (unseen) around it
+        unturned = np.rot90(grid, -((3 - direction) % 4), axes=(0, 1))
+        window = unturned[centre - x : centre - x + width, centre - y : centre - y + height]
+        np.testing.assert_array_equal(window, absolute)
+        assert unturned.sum() == absolute.sum()
+        np.testing.assert_array_equal(obs["state"][-7:-3], np.eye(4)[direction])
+        obs, _, terminated, truncated, _ = env.step(int(rng.integers(3)))
+        if terminated or truncated:
+            obs, _ = env.reset()
+    assert directions == {0, 1, 2, 3}
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_minigrid_state_egocentric_agrees_with_minigrid_view(seed):
+    # The egocentric state is in MiniGrid's own view convention: the cells MiniGrid shows in the agent's partial
+    # view (agent at the bottom row's middle, facing up) are the same cells of the state
+    pytest.importorskip("minigrid")
+    env = make(LAVA_CROSSING)
+    twin = minigrid_twin(LAVA_CROSSING)
+    side = 2 * 9 - 1
+    centre = side // 2
+    view_size = twin.agent_view_size
+    obs, _ = env.reset(seed=seed)
+    raw, _ = twin.reset(seed=seed)
+    mapping = EXTERNAL_IDS[LAVA_CROSSING][1]["actions"]
+    rng = np.random.default_rng(seed)
+    compared = 0
+    for _ in range(100):
+        grid = _egocentric_grid(obs["state"], side)
+        image = raw["image"]
+        for i in range(view_size):
+            for j in range(view_size):
+                if image[i, j, 0] == 0 or (i, j) == (view_size // 2, view_size - 1):
+                    continue  # unseen, or the agent's own cell (MiniGrid draws what it carries there)
+                cell = grid[centre - view_size // 2 + i, centre - (view_size - 1) + j]
+                assert cell.tolist() == image[i, j].tolist()
+                compared += 1
+        action = int(rng.integers(3))
+        obs, _, terminated, truncated, _ = env.step(action)
+        raw, *_ = twin.step(mapping[action])
+        if terminated or truncated:
+            episode_seed = int(rng.integers(1000))
+            obs, _ = env.reset(seed=episode_seed)
+            raw, _ = twin.reset(seed=episode_seed)
+    assert compared > 300
+
+
+def test_minigrid_state_frame_is_checked():
+    pytest.importorskip("minigrid")
+    with pytest.raises(ValueError, match="state_frame must be one of"):
+        make(LAVA_GAP, state_frame="allocentric")
+    env = make(LAVA_GAP)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="frame must be one of"):
+        minigrid_state(env.unwrapped, frame="up")
 
 
 def test_door_key_state_holds_the_carried_key():
@@ -316,7 +414,7 @@ def test_door_key_state_holds_the_carried_key():
     assert key.type == "key"
     np.testing.assert_allclose(obs["state"][-3:], np.array(key.encode()) / 10.0)
     np.testing.assert_array_equal(before[-3:], 0.0)
-    assert not np.any(obs["state"][: 5 * 5 * 3].reshape(5, 5, 3)[:, :, 0] == 0.5)  # no key left on the grid
+    assert not np.any(obs["state"][: 9 * 9 * 3].reshape(9, 9, 3)[:, :, 0] == 0.5)  # no key left on the grid
 
 
 def _edit_outside_view(unwrapped: gym.Env) -> int:
