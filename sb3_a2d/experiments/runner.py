@@ -545,9 +545,13 @@ def pretrain_encoder(spec: RunSpec, config: Any, env: Any, partial: Path) -> tup
     return path, spec.pretrain_samples
 
 
-def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str, float], dict[str, Any]]:
+def final_evaluation(
+    spec: RunSpec, model: Any, eval_env: Any, frame_stack: int | None = None
+) -> tuple[dict[str, float], dict[str, Any]]:
     """The run's final scores (``final_*`` keys of ``result.json``) and, for the driving scenario, its metrics.
 
+    :param frame_stack: The frames the run's envs stack (its zoo config's ``frame_stack``), for the driving
+        scenario's own evaluation env
     :return: the final row (as :func:`sb3_a2d.experiments.evaluation.evaluate_model` gives it) and extra entries
     """
     from sb3_a2d import A2DAlgorithm
@@ -560,8 +564,8 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
     env_id = family.envs[spec.env].env_id
     keys, _ = family.method_settings(spec.method, spec.env)
     scores = {
-        "deterministic": evaluate_driving(model.predict, env_id, keys, spec.final_eval_episodes, True),
-        "stochastic": evaluate_driving(model.predict, env_id, keys, spec.final_eval_episodes, False),
+        "deterministic": evaluate_driving(model.predict, env_id, keys, spec.final_eval_episodes, True, frame_stack),
+        "stochastic": evaluate_driving(model.predict, env_id, keys, spec.final_eval_episodes, False, frame_stack),
     }
     row = {
         "trainee_return": scores["stochastic"]["return"],
@@ -574,11 +578,7 @@ def final_evaluation(spec: RunSpec, model: Any, eval_env: Any) -> tuple[dict[str
     }
     if isinstance(model, A2DAlgorithm):
         scores["expert"] = evaluate_driving(
-            model.predict_expert,
-            env_id,
-            keys,
-            spec.final_eval_episodes,
-            True,
+            model.predict_expert, env_id, keys, spec.final_eval_episodes, True, frame_stack
         )
         row.update(expert_return=scores["expert"]["return"], divergence=float(model.divergence), beta=float(model.beta))
     return row, {"driving": scores}
@@ -629,7 +629,7 @@ def train(spec: RunSpec, expert_only: bool = False) -> dict[str, Any]:
         storage.remove_tree(partial)
         report_progress(str(folder), spec.budget - callback.reported)  # the bar counted this run's full budget
         return {"expert_interactions": storage.read_expert(spec.expert_folder)["interactions"]}
-    final, scores = final_evaluation(spec, model, eval_env)
+    final, scores = final_evaluation(spec, model, eval_env, resolved.config.frame_stack)
     result = {
         **{f"final_{key}": value for key, value in final.items()},
         "interactions": offset + model.num_timesteps,
