@@ -2,7 +2,8 @@
 Learning in POMDPs", ICML 2021): mixture rollouts, the imitation buffer and the projection, the value functions,
 the importance weights, the divergence term, the beta schedule, expert loading and saving.
 
-:class:`sb3_a2d.A2D` updates the expert with PPO's clipped surrogate, :class:`sb3_a2d.A2DTRPO` with a TRPO step.
+:class:`sb3_a2d.A2D` updates the expert with PPO's clipped surrogate, :class:`sb3_a2d.A2DTRPO` with a TRPO step;
+:class:`sb3_a2d.RecurrentA2D` is ``A2D`` with an LSTM trainee, through the rollout's named steps that it overrides.
 """
 
 import copy
