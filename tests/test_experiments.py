@@ -215,13 +215,12 @@ def test_external_suite_is_built_from_the_zoo_entries():
             assert resolved.config.n_envs == 8 and resolved.hyperparams["n_steps"] == 256
         # A2D with the constructor's defaults: the entry's keys, rollout shape and (RGB) CNN, nothing else
         kept = {"policy", "expert_keys", "trainee_keys", "n_steps", "policy_kwargs"}
-        assert set(entries["a2d_defaults"].hyperparams) <= kept
+        assert set(entries["a2d"].hyperparams) <= kept
         if view == "image":
-            # The small CNN with one 12-px cell per patch, kept with the constructor's defaults too
-            for method in ("a2d", "a2d_defaults", "ppo_view", "rl_asym"):
+            # The small CNN with one 12-px cell per patch
+            for method in ("a2d", "ppo_view", "rl_asym"):
                 policy_kwargs = json.dumps(jsonable(entries[method].hyperparams["policy_kwargs"]))
                 assert "SmallCNNCombinedExtractor" in policy_kwargs and '"patch_size": 12' in policy_kwargs
-            assert entries["a2d_defaults"].hyperparams["policy_kwargs"] == entries["a2d"].hyperparams["policy_kwargs"]
 
 
 @pytest.mark.parametrize(

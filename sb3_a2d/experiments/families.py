@@ -27,8 +27,6 @@ class Method:
         same env and seed saves it) or ``"privileged_driver"`` (the driving scenario's hand-coded driver,
         behaviour-cloned into an SB3 policy in the run)
     :param sees_state: Whether the evaluated policy sees the full state (its target is then the MDP optimum)
-    :param entry_keys: Keep only these keys of the converted entry (the rest take the algorithm's constructor
-        defaults); ``None`` keeps the whole entry
     """
 
     label: str
@@ -37,7 +35,6 @@ class Method:
     hyperparams: dict[str, Any] = field(default_factory=dict)
     expert: str | None = None
     sees_state: bool = False
-    entry_keys: tuple[str, ...] | None = None
 
     @property
     def needs_expert(self) -> bool:
@@ -221,15 +218,9 @@ _MINIGRID = ("minigrid",)
 PENDULUM_MIN_RETURN = -(3.141592653589793**2 + 0.1 * 8**2 + 0.001 * 2**2) * 200
 
 _EXTERNAL_METHODS: dict[str, Method] = {
+    # The entries hold only what is specific to the env (keys, rollout shape, budget, the RGB id's CNN): A2D is its
+    # constructor's defaults, what a user gets without tuning
     "a2d": Method("A2D", "a2d", ("state", "view"), {"expert_keys": ["state"], "trainee_keys": ["view"]}),
-    # What a user gets without tuning: the entry's keys, rollout shape and (RGB) CNN, the constructor's defaults
-    "a2d_defaults": Method(
-        "A2D (constructor defaults)",
-        "a2d",
-        ("state", "view"),
-        {"expert_keys": ["state"], "trainee_keys": ["view"]},
-        entry_keys=("policy", "expert_keys", "trainee_keys", "n_steps", "policy_kwargs"),
-    ),
     "ppo_view": Method("PPO (view)", "ppo", ("view",)),
     "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "view"), {"actor_keys": ["view"], "critic_keys": ["state"]}),
     "ail": Method(

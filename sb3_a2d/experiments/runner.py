@@ -253,11 +253,7 @@ def resolve(suite: str, env: str, method: str, overrides: Sequence[tuple[str, An
     config = load_zoo_config(
         spec.algo, family.envs[env].env_id, hyperparams=hyperparams, env_kwargs={"observation_keys": list(keys)}
     )
-    kwargs = dict(config.hyperparams)
-    if spec.entry_keys is not None:
-        kept = set(spec.entry_keys) | set(hyperparams)
-        kwargs = {key: value for key, value in kwargs.items() if key in kept}
-    return Resolved(spec.algo, config, kwargs)
+    return Resolved(spec.algo, config, dict(config.hyperparams))
 
 
 #: Arguments of ``A2D(expert_update="trpo")`` that the TRPO step did not read (PPO's early stop, clip range and
