@@ -137,6 +137,12 @@ EXTERNAL_IDS: dict[str, tuple[str, dict[str, Any], int | None]] = {
         {"env_id": "MiniGrid-MemoryS7-v0", "agent_view_size": 3, "actions": NAVIGATION_ACTIONS, "n_stack": 4},
         None,
     ),
+    # The same task without the stack, for trainees with a memory of their own (RecurrentA2D, RecurrentPPO)
+    "a2d_envs/MiniGrid-MemoryS7-View3-v0": (
+        _MINIGRID,
+        {"env_id": "MiniGrid-MemoryS7-v0", "agent_view_size": 3, "actions": NAVIGATION_ACTIONS},
+        None,
+    ),
     "a2d_envs/CartPole-HiddenVelocity-v0": (
         _HIDDEN_VELOCITY,
         {"env_id": "CartPole-v1", "position_indices": (0, 2), "n_stack": 4},

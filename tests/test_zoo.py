@@ -168,10 +168,10 @@ def test_every_yaml_entry_builds(algo, env_id):
         assert obs["image"].dtype == np.uint8  # never normalised
     if env_id in a2d_envs.EXTERNAL_IDS:
         # Only what is specific to the env: A2D's own settings are the constructor's defaults
-        if algo == "a2d":
+        if algo in ("a2d", "recurrent_a2d"):
             assert list(model.trainee.observation_space.spaces) == [trainee_key]
             assert sorted(model.expert.observation_space.spaces) == sorted(["state", trainee_key])
-            assert type(model) is A2D and model.expert_divergence_coef == 1.0
+            assert type(model) is (A2D if algo == "a2d" else RecurrentA2D) and model.expert_divergence_coef == 1.0
         elif algo == "asym_ppo":
             assert model.actor_keys == (trainee_key,) and model.critic_keys == ("state",)
         else:

@@ -90,6 +90,10 @@ a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0:
   <<: *external
   n_timesteps: !!float 3e5
 
+a2d_envs/MiniGrid-MemoryS7-View3-v0:
+  <<: *external
+  n_timesteps: !!float 3e5
+
 a2d_envs/CartPole-HiddenVelocity-v0:
   <<: *external
   n_timesteps: !!float 1e5

@@ -27,3 +27,11 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   gae_lambda: 0.9
   ent_coef: 0.01
   policy_kwargs: "dict(lstm_hidden_size=64, features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4))"
+
+a2d_envs/MiniGrid-MemoryS7-View3-v0:
+  n_timesteps: !!float 3e5
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [view]
+  n_envs: 8
+  n_steps: 256

@@ -40,3 +40,17 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   n_envs: 8
   n_steps: 128
   policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64, features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4)))"
+
+# MiniGrid's Memory (S7) with a 3x3 view: the object to match is seen at the start and must be remembered down the
+# corridor. As the external suite's entries (a2d.yml): the keys, the rollout shape and the budget; the expert
+# reads the trainee's view too (the constructor's default). Each minibatch of the projection holds sequences of
+# up to imitation_sequence_length steps, which span the walk from the object to the choice.
+a2d_envs/MiniGrid-MemoryS7-View3-v0:
+  n_timesteps: !!float 3e5
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_envs: 8
+  n_steps: 256

@@ -284,6 +284,7 @@ MEMORY = Family(
         # Its returns lie between -300 (the tiger at the last of 100 steps) and the MDP optimum 12; the
         # trainee's view is the `compact` key
         "TigerDoorMemory": EnvConfig("a2d_envs/TigerDoorMemory-v0", (-300.0, 12.0), key_map={"view": "compact"}),
+        "MemoryS7-View3": EnvConfig("a2d_envs/MiniGrid-MemoryS7-View3-v0", (0.0, 1.0), requires=_MINIGRID),
     },
     methods=_MEMORY_METHODS,
     groups={"all": tuple(_MEMORY_METHODS)},
