@@ -405,3 +405,14 @@ def test_pretrained_encoder_regresses_state_and_stays_frozen(tmp_path):
     with th.no_grad():
         estimate = extractor({"image": th.as_tensor(images[:8]).float() / 255})
     assert th.allclose(estimate, th.as_tensor(states[:8]), atol=0.3)
+
+
+def test_memory_reference_returns_are_the_envs_own():
+    from a2d_envs.gridworlds import TigerDoorMemoryEnv
+
+    references = FAMILIES["memory"].envs["TigerDoorMemory"].reference_returns
+    assert references == {
+        "optimum with memory": TigerDoorMemoryEnv.pomdp_optimum,
+        "best memoryless": TigerDoorMemoryEnv.memoryless_optimum,
+        "MDP optimum": TigerDoorMemoryEnv.mdp_optimum,
+    }

@@ -51,12 +51,17 @@ class EnvConfig:
     :param key_map: Renames of the methods' observation keys on this env (e.g. the trainee's ``"view"`` is an
         ``"image"`` on an RGB id)
     :param requires: Distributions the env is simulated by, whose versions its results record
+    :param reference_returns: Returns the report compares the methods with (name -> episode return, e.g. the
+        optimum with memory), the first one the target; each is the env's own, derived and tested in ``a2d_envs``
+    :param target_tolerance: A run reaches the target when its final return is at least the target minus this
     """
 
     env_id: str
     return_range: tuple[float, float] | None = None
     key_map: dict[str, str] = field(default_factory=dict)
     requires: tuple[str, ...] = ()
+    reference_returns: dict[str, float] = field(default_factory=dict)
+    target_tolerance: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -283,7 +288,15 @@ MEMORY = Family(
     envs={
         # Its returns lie between -300 (the tiger at the last of 100 steps) and the MDP optimum 12; the
         # trainee's view is the `compact` key
-        "TigerDoorMemory": EnvConfig("a2d_envs/TigerDoorMemory-v0", (-300.0, 12.0), key_map={"view": "compact"}),
+        # The optima are TigerDoorMemoryEnv's (pomdp_optimum, memoryless_optimum, mdp_optimum); 0.3 is the
+        # gridworld figure's tolerance
+        "TigerDoorMemory": EnvConfig(
+            "a2d_envs/TigerDoorMemory-v0",
+            (-300.0, 12.0),
+            key_map={"view": "compact"},
+            reference_returns={"optimum with memory": 4.0, "best memoryless": -48.0, "MDP optimum": 12.0},
+            target_tolerance=0.3,
+        ),
         "MemoryS7-View3": EnvConfig("a2d_envs/MiniGrid-MemoryS7-View3-v0", (0.0, 1.0), requires=_MINIGRID),
     },
     methods=_MEMORY_METHODS,

@@ -183,21 +183,35 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
     medians = {folder: float(np.median(values)) for folder, values in finals.items() if values}
     best = max(medians.values()) if medians else float("nan")
     target = low + TARGET_SHARE * (best - low)
+    config = family.envs[env]
+    references = config.reference_returns
+    reference_line = []
+    if references:
+        named = ", ".join(f"{name} {value:g}" for name, value in references.items())
+        reference_line = [f"Reference returns: {named}.", ""]
+    # The env's own target (e.g. the optimum with memory), if it has one
+    goal_name, goal = next(iter(references.items())) if references else ("", float("nan"))
+    goal_column = f" | final return ≥ {goal_name} − {config.target_tolerance:g}" if references else ""
     lines = [
-        f"## {env} (`{family.envs[env].env_id}`, returns in [{low:g}, {high:g}])",
+        f"## {env} (`{config.env_id}`, returns in [{low:g}, {high:g}])",
         "",
+        *reference_line,
         "| method | seeds | final return, median [25 %, 75 %] | per seed "
         f"| interactions to {TARGET_SHARE * 100:.0f} % of the best final return ({target:.3g}), median "
-        "| seeds reaching it | stale runs |",
-        "|---|---|---|---|---|---|---|",
+        f"| seeds reaching it{goal_column} | stale runs |",
+        "|---|---|---|---|---|---|" + ("---|" if references else "") + "---|",
     ]
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run for run in runs if run["result"] is not None]
         reached = [value for value in (first_reaching(run, target) for run in finished) if value is not None]
+        goal_cell = ""
+        if references:
+            at_goal = sum(value >= goal - config.target_tolerance for value in finals[folder])
+            goal_cell = f" | {at_goal}/{len(finals[folder])}"
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {f'{np.median(reached):,.0f}' if reached else '—'} | {len(reached)}/{len(finished)} "
+            f"| {f'{np.median(reached):,.0f}' if reached else '—'} | {len(reached)}/{len(finished)}{goal_cell} "
             f"| {_stale_cell(runs)} |"
         )
     if "a2d" in medians and "ppo_view" in medians and high > low:
