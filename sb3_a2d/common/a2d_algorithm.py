@@ -11,7 +11,7 @@ import json
 import pathlib
 import warnings
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -745,10 +745,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         losses = []
         params = actor_parameters(self.trainee)
         for _ in range(self.imitation_epochs):
-            for obs in self.imitation_buffer.get(self.imitation_batch_size):
-                with th.no_grad():
-                    expert_distribution = self.policy.expert_distribution(obs)
-                loss = kl_divergence(expert_distribution, self.policy.trainee_distribution(obs)).mean()
+            for batch in self._imitation_batches():
+                loss = self.imitation_loss(batch)
                 self.imitation_optimizer.zero_grad()
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
@@ -756,6 +754,17 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                 losses.append(loss.item())
         self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)
         self.divergence = self.divergence_on_buffer()
+
+    def _imitation_batches(self) -> Iterator[Any]:
+        """One pass over D in minibatches of ``imitation_batch_size`` observations."""
+        return self.imitation_buffer.get(self.imitation_batch_size)
+
+    def imitation_loss(self, batch: Any) -> th.Tensor:
+        """F on a minibatch of D: the mean KL(pi_theta(.|s) || pi_psi(.|b)), the expert's labels recomputed now and
+        detached, differentiable in psi."""
+        with th.no_grad():
+            expert_distribution = self.policy.expert_distribution(batch)
+        return kl_divergence(expert_distribution, self.policy.trainee_distribution(batch)).mean()
 
     def divergence_on_buffer(self, batch_size: int = 1024) -> float:
         """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) over the imitation buffer D, under the current policies."""

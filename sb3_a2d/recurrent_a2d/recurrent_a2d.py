@@ -1,5 +1,6 @@
 """A2D with a recurrent trainee: the expert reads the Markov state, the trainee an LSTM's belief over its history."""
 
+from collections.abc import Iterator
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -13,7 +14,6 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, PyTorch
 
 from sb3_a2d.a2d.a2d import A2D
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer
-from sb3_a2d.common.asymmetric.policies import actor_parameters
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 from sb3_a2d.common.recurrent.buffers import RecurrentA2DRolloutBuffer, SequenceImitationBuffer
 from sb3_a2d.common.recurrent.policies import (
@@ -22,6 +22,7 @@ from sb3_a2d.common.recurrent.policies import (
     recurrent_constructor_parameters,
     recurrent_latent_and_value,
 )
+from sb3_a2d.common.recurrent.type_aliases import ImitationSequenceSamples
 from sb3_a2d.common.validation import Rule, positive_int
 from sb3_a2d.recurrent_a2d.policies import MultiInputLstmPolicy
 
@@ -199,29 +200,21 @@ class RecurrentA2D(A2D):
 
     # ----- step 3: project the trainee over sequences -----
 
-    def project_trainee(self) -> None:
-        """Step 3 over sequences: minimise F(psi), the mean KL(pi_theta(.|s) || pi_psi(.|b)) over every step of D's
-        sequences (the LSTM run from each sequence's stored state, the expert's labels recomputed now), for
-        ``imitation_epochs`` passes; then measure F(psi) along D's timelines into ``divergence``."""
-        self.policy.set_training_mode(True)
-        losses = []
-        params = actor_parameters(self.trainee)
-        for _ in range(self.imitation_epochs):
-            for batch in self.imitation_buffer.get(self.imitation_batch_size, self.imitation_sequence_length):
-                with th.no_grad():
-                    expert_distribution = self.policy.expert_distribution(batch.observations)
-                trainee_obs = self.policy.trainee_observation(batch.observations)
-                no_resets = th.zeros_like(batch.mask)  # sequences never cross an episode start
-                trainee_distribution, _ = self.trainee.get_distribution(trainee_obs, batch.lstm_states, no_resets)  # type: ignore[arg-type]
-                kl = kl_divergence(expert_distribution, trainee_distribution)
-                loss = th.sum(batch.mask * kl) / th.sum(batch.mask)
-                self.imitation_optimizer.zero_grad()
-                loss.backward()
-                th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-                self.imitation_optimizer.step()
-                losses.append(loss.item())
-        self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)
-        self.divergence = self.divergence_on_buffer()
+    def _imitation_batches(self) -> Iterator[ImitationSequenceSamples]:
+        """One pass over D's sequences of at most ``imitation_sequence_length`` steps, never across an episode start,
+        ``imitation_batch_size // imitation_sequence_length`` sequences per minibatch."""
+        return self.imitation_buffer.get(self.imitation_batch_size, self.imitation_sequence_length)
+
+    def imitation_loss(self, batch: ImitationSequenceSamples) -> th.Tensor:
+        """F over every step of a minibatch of sequences: the LSTM runs from each sequence's stored state, the
+        expert's labels are recomputed now and detached; the padding is left out."""
+        with th.no_grad():
+            expert_distribution = self.policy.expert_distribution(batch.observations)
+        trainee_obs = self.policy.trainee_observation(batch.observations)
+        no_resets = th.zeros_like(batch.mask)  # sequences never cross an episode start
+        trainee_distribution, _ = self.trainee.get_distribution(trainee_obs, batch.lstm_states, no_resets)  # type: ignore[arg-type]
+        kl = kl_divergence(expert_distribution, trainee_distribution)
+        return th.sum(batch.mask * kl) / th.sum(batch.mask)
 
     def divergence_on_buffer(self, batch_size: int = 1024) -> float:
         """F(psi) along D's timelines, each run whole through the trainee's LSTM from its oldest stored state (reset
