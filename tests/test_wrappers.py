@@ -35,9 +35,10 @@ LAVA_CROSSING = "a2d_envs/MiniGrid-LavaCrossingS9N1-View3-v0"
 DOOR_KEY = "a2d_envs/MiniGrid-DoorKey-5x5-View3-v0"
 LAVA_GAP_RGB = "a2d_envs/MiniGrid-LavaGapS7-RGB-v0"
 MEMORY = "a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0"
+MEMORY_ONE_FRAME = "a2d_envs/MiniGrid-MemoryS7-View3-v0"
 CARTPOLE = "a2d_envs/CartPole-HiddenVelocity-v0"
 PENDULUM = "a2d_envs/Pendulum-HiddenVelocity-v0"
-MINIGRID_IDS = (LAVA_GAP, LAVA_CROSSING, DOOR_KEY, LAVA_GAP_RGB, MEMORY)
+MINIGRID_IDS = (LAVA_GAP, LAVA_CROSSING, DOOR_KEY, LAVA_GAP_RGB, MEMORY, MEMORY_ONE_FRAME)
 CONTROL_IDS = (CARTPOLE, PENDULUM)
 ALL_IDS = MINIGRID_IDS + CONTROL_IDS
 
@@ -58,6 +59,11 @@ SPEC: dict[str, tuple[str, dict[str, tuple[tuple[int, ...], Any]], spaces.Space]
         spaces.Discrete(3),
     ),
     MEMORY: ("view", {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((4 * 31,), np.float32)}, spaces.Discrete(3)),
+    MEMORY_ONE_FRAME: (
+        "view",
+        {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((31,), np.float32)},
+        spaces.Discrete(3),
+    ),
     CARTPOLE: ("view", {"state": ((4,), np.float32), "view": ((4 * 2,), np.float32)}, spaces.Discrete(2)),
     PENDULUM: (
         "view",
