@@ -1,76 +1,107 @@
-"""Training throughput of A2D against SB3's PPO with the same trainee network, on Tiger Door with images.
+"""Training throughput of A2D against SB3's PPO with the same trainee network and env count, on Tiger Door with
+images, in env steps per second (updates included).
 
-Both learn the same number of env steps (updates included) on one env; PPO reads only the image (the trainee's
-view), A2D additionally runs its expert (an MLP on ``state``), the trainee's value function and the projection.
+Two pairs, in one run:
 
-    python benchmarks/throughput.py --steps 8192 --extractor small --n-envs 8
+- at the zoo entries: the gridworld suite's A2D (Image) against its RL (Image), each built as the experiment runner
+  builds it from ``zoo_configs/`` (the settings the results use);
+- at the constructor's defaults: ``A2D("MultiInputPolicy", env)`` against ``PPO("MultiInputPolicy", env)`` on the
+  same VecEnv shape (``--n-envs``), each with SB3's default ``CombinedExtractor`` for the image.
+
+PPO reads only the image (the trainee's view); A2D additionally runs its expert (an MLP on ``state``), the
+trainee's value function and the projection. ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
+against the number of envs (with the same 2048 interactions per iteration) and the minibatch size, for picking
+settings on another machine. The load average is printed: compare numbers from one run on an idle machine.
+
+    python benchmarks/throughput.py --steps 8192
+    python benchmarks/throughput.py --steps 8192 --scale
 """
 
 import argparse
+import os
 import time
+from typing import Any
 
+import rl_zoo3
 import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.torch_layers import CombinedExtractor
 
 import a2d_envs  # noqa: F401
-from sb3_a2d import A2D, A2DTRPO
-from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
+from sb3_a2d import A2D
+from sb3_a2d.experiments.runner import resolve
+from sb3_a2d.zoo import register_zoo_algorithms
 
-EXTRACTORS = {"nature": CombinedExtractor, "small": SmallCNNCombinedExtractor}
+ENV = "a2d_envs/TigerDoor-v0"
+#: Interactions per iteration of the scale table (the zoo entry's 8 envs x 256 steps)
+ITERATION = 2048
 
 
-def steps_per_second(model, steps: int) -> float:
-    model.learn(model.n_steps)  # warm-up: first rollout and update (allocations, lazy init)
+def steps_per_second(model: Any, steps: int) -> float:
+    """Env steps per second over ``steps`` interactions, after one warm-up iteration (allocations, lazy init)."""
+    model.learn(model.n_steps * model.n_envs)
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return steps / (time.perf_counter() - start)
 
 
+def zoo_model(method: str, **overrides: Any) -> Any:
+    """The gridworld suite's ``method`` on Tiger Door, as the runner builds it (``overrides`` as ``--set``)."""
+    resolved = resolve("gridworld", "TigerDoor", method, tuple(overrides.items()))
+    env = resolved.config.make_vec_env(seed=0)
+    return rl_zoo3.ALGOS[resolved.algo](env=env, seed=0, device="cpu", verbose=0, **resolved.hyperparams)
+
+
+def load_line() -> str:
+    return "load average " + ", ".join(f"{value:.2f}" for value in os.getloadavg()) + f" on {os.cpu_count()} cores"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--steps", type=int, default=8192)
-    parser.add_argument("--n-steps", type=int, default=2048, help="per env")
-    parser.add_argument("--n-envs", type=int, default=1)
-    parser.add_argument("--extractor", choices=sorted(EXTRACTORS), default="nature", help="the trainee's CNN")
-    parser.add_argument("--threads", type=int, default=th.get_num_threads())
-    parser.add_argument(
-        "--expert-update",
-        choices=["ppo", "trpo"],
-        default="ppo",
-        help="ppo: A2D (like for like with PPO), trpo: A2DTRPO",
-    )
+    parser.add_argument("--steps", type=int, default=8192, help="timed interactions per model")
+    parser.add_argument("--n-envs", type=int, default=8, help="envs of the defaults pair")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (the runner uses 1 per run)")
+    parser.add_argument("--scale", action="store_true", help="also A2D (Image) against env count and minibatch")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
+    register_zoo_algorithms()
+    print(f"Tiger Door (image), {args.steps} timed env steps per model, {args.threads} torch thread(s), {load_line()}")
 
-    common = dict(n_steps=args.n_steps, batch_size=64, seed=0, device="cpu")
-    extractor = dict(features_extractor_class=EXTRACTORS[args.extractor])
+    zoo = {method: steps_per_second(zoo_model(method), args.steps) for method in ("rl_image", "a2d_image")}
+    print(f"zoo entries : RL (Image) {zoo['rl_image']:7.1f}, A2D (Image) {zoo['a2d_image']:7.1f} env-steps/s, "
+          f"ratio A2D / PPO = {zoo['a2d_image'] / zoo['rl_image']:.2f}")  # fmt: skip
 
-    def make_env(keys):
-        return make_vec_env("a2d_envs/TigerDoor-v0", n_envs=args.n_envs, seed=0, env_kwargs=dict(observation_keys=keys))
+    def env(keys: tuple[str, ...]) -> Any:
+        return make_vec_env(ENV, n_envs=args.n_envs, seed=0, env_kwargs=dict(observation_keys=keys))
 
-    ppo = PPO("MultiInputPolicy", make_env(("image",)), policy_kwargs=extractor, n_epochs=10, **common)
-    # The same number of passes over the rollout for the expert's (A2D) or the value functions' (A2DTRPO) updates
-    algo, epochs = (A2D, dict(n_epochs=10)) if args.expert_update == "ppo" else (A2DTRPO, dict(n_critic_updates=10))
-    a2d = algo(
-        "MultiInputPolicy",
-        make_env(("state", "image")),
-        trainee_keys=("image",),
-        policy_kwargs=dict(trainee_kwargs=extractor),
-        **epochs,
-        **common,
-    )
+    n_steps = ITERATION // args.n_envs
+    ppo = PPO("MultiInputPolicy", env(("image",)), n_steps=n_steps, seed=0, device="cpu")
+    a2d = A2D("MultiInputPolicy", env(("state", "image")), n_steps=n_steps, seed=0, device="cpu")
+    defaults = {"ppo": steps_per_second(ppo, args.steps), "a2d": steps_per_second(a2d, args.steps)}
+    print(f"defaults ({args.n_envs} envs x {n_steps} steps): PPO {defaults['ppo']:7.1f}, A2D {defaults['a2d']:7.1f} "
+          f"env-steps/s, ratio A2D / PPO = {defaults['a2d'] / defaults['ppo']:.2f}")  # fmt: skip
 
-    ppo_speed = steps_per_second(ppo, args.steps)
-    a2d_speed = steps_per_second(a2d, args.steps)
-    print(
-        f"Tiger Door (image, {args.extractor} CNN, {args.n_envs} envs x {args.n_steps} steps), {args.steps} env steps "
-        f"after one warm-up iteration, {args.threads} torch threads, A2D's expert update {args.expert_update}"
-    )
-    print(f"SB3 PPO : {ppo_speed:8.1f} env-steps/s")
-    print(f"A2D     : {a2d_speed:8.1f} env-steps/s")
-    print(f"ratio A2D / PPO = {a2d_speed / ppo_speed:.2f}")
+    if args.scale:
+        print(f"\nA2D (Image) at its zoo entry, {ITERATION} interactions per iteration, env-steps/s")
+        batches = (64, 128, 256, 512)
+        print("| envs | " + " | ".join(f"minibatch {batch}" for batch in batches) + " |")
+        print("|---|" + "---|" * len(batches))
+        for n_envs in (1, 8, 32):
+            speeds = [
+                steps_per_second(
+                    zoo_model(
+                        "a2d_image",
+                        n_envs=n_envs,
+                        n_steps=ITERATION // n_envs,
+                        batch_size=batch,
+                        imitation_batch_size=batch,
+                    ),
+                    args.steps,
+                )
+                for batch in batches
+            ]
+            print(f"| {n_envs} | " + " | ".join(f"{speed:.0f}" for speed in speeds) + " |")
+    print(load_line())
 
 
 if __name__ == "__main__":

@@ -638,6 +638,47 @@ def test_learn_on_images_with_n_envs():
     assert model.imitation_buffer.size() == 128
 
 
+def _trainee_extractor_and_value_head(model):
+    trainee = model.trainee
+    return (
+        [param.detach().clone() for param in trainee.features_extractor.parameters()],
+        [param.detach().clone() for param in trainee.value_net.parameters()],
+    )
+
+
+@pytest.mark.parametrize("trains_extractor", [False, True])
+@pytest.mark.parametrize("share", [True, False])
+def test_trainee_value_fit_trains_the_shared_extractor_only_if_asked(trains_extractor, share):
+    """The value step moves the value head always, a shared CNN only with trainee_value_trains_extractor, and a
+    CNN of the value function's own (share_features_extractor=False) always."""
+    env = make_vec_env("a2d_envs/TigerDoor-v0", n_envs=2, seed=0, env_kwargs={"observation_keys": ("state", "image")})
+    model = A2D(
+        "MultiInputPolicy",
+        env,
+        trainee_keys=("image",),
+        trainee_value_trains_extractor=trains_extractor,
+        policy_kwargs=dict(trainee_kwargs=dict(share_features_extractor=share)),
+        n_steps=32,
+        batch_size=32,
+        seed=0,
+    )
+    fresh_rollout(model)
+    actor_extractor, value_head = _trainee_extractor_and_value_head(model)
+    own_extractor = [param.detach().clone() for param in model.trainee.vf_features_extractor.parameters()]
+    model.policy.set_training_mode(True)
+    model._trainee_value_losses = []
+    model._fit_trainee_critics(next(model.rollout_buffer.get(32)))
+    actor_after, value_after = _trainee_extractor_and_value_head(model)
+    assert not all(th.equal(a, b) for a, b in zip(value_head, value_after))
+    moved = not all(th.equal(a, b) for a, b in zip(actor_extractor, actor_after))
+    if share:
+        assert moved == trains_extractor
+    else:
+        assert not moved  # the actor's own extractor: the value loss has no path to it
+        own_after = list(model.trainee.vf_features_extractor.parameters())
+        assert not all(th.equal(a, b) for a, b in zip(own_extractor, own_after))
+
+
 @ALGOS
 def test_ail_mode_with_frozen_expert(tmp_path, algo):
     # The teacher's file is read whichever expert update saved it

@@ -14,7 +14,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_a2d import A2D, RecurrentA2D
 from sb3_a2d.common.recurrent.buffers import SequenceImitationBuffer
-from sb3_a2d.common.recurrent.policies import actor_latents_along
+from sb3_a2d.common.recurrent.policies import actor_latents_along, recurrent_values
 from tests.dict_envs import CueMemoryEnv
 
 TRAINEE = dict(trainee_kwargs=dict(lstm_hidden_size=8, net_arch=[16]), net_arch=[16])
@@ -167,6 +167,25 @@ def test_projection_lowers_the_divergence_over_sequences() -> None:
     model.imitation_epochs = 30
     model.project_trainee()
     assert model.divergence < 0.5 * before
+
+
+@pytest.mark.parametrize("enable_critic_lstm", [True, False])
+def test_value_fit_values_are_the_policys_values(enable_critic_lstm) -> None:
+    """recurrent_values, which the value fit calls, computes RecurrentActorCriticPolicy.predict_values, with or
+    without the extractor's gradient (the critic's own LSTM, or a feed-forward critic beside the actor's LSTM)."""
+    trainee_kwargs = {**TRAINEE["trainee_kwargs"], "enable_critic_lstm": enable_critic_lstm}
+    model = make_model(policy_kwargs={**TRAINEE, "trainee_kwargs": trainee_kwargs})
+    trainee = model.trainee
+    obs = {"view": th.rand(5, *model.observation_space["view"].shape)}
+    lstm = trainee.lstm_critic if enable_critic_lstm else trainee.lstm_actor
+    states = (th.rand(lstm.num_layers, 5, lstm.hidden_size), th.rand(lstm.num_layers, 5, lstm.hidden_size))
+    starts = th.tensor([0.0, 1.0, 0.0, 0.0, 1.0])
+    with th.no_grad():
+        expected = trainee.predict_values(obs, states, starts).flatten()
+    for train_extractor in (True, False):
+        values = recurrent_values(trainee, obs, states, starts, train_extractor=train_extractor)
+        assert th.allclose(values, expected)
+        assert values.requires_grad
 
 
 def test_predict_carries_and_resets_the_state() -> None:

@@ -138,6 +138,12 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     :param imitation_epochs: Passes over D per iteration in the projection step
     :param imitation_batch_size: Minibatch size of the projection step
     :param imitation_learning_rate: Learning rate of the trainee's imitation optimizer
+    :param trainee_value_trains_extractor: Whether the trainee's value loss also trains the features extractor
+        that its actor shares (SB3's ``share_features_extractor=True``). ``False``: the extractor is the actor's,
+        shaped by the projection alone, and the value head reads its features. The value fit then runs the
+        extractor forward only, a fraction of its cost with a CNN, and its gradients cannot pull the features
+        away from what imitating the expert needs. Where the extractor has no parameters (vector observations)
+        or the value function has its own (``share_features_extractor=False``), it changes nothing
     :param learning_rate: Learning rate of the expert (policy and value) and of the trainee's value function
     :param n_steps: Number of steps per environment per iteration
     :param batch_size: Minibatch size of the value function updates (and, for A2D, of the PPO update)
@@ -218,6 +224,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         imitation_epochs: int = 2,
         imitation_batch_size: int = 64,
         imitation_learning_rate: float = 3e-4,
+        trainee_value_trains_extractor: bool = False,
         learning_rate: float | Schedule = 3e-4,
         n_steps: int = 2048,
         batch_size: int = 64,
@@ -279,6 +286,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.imitation_epochs = imitation_epochs
         self.imitation_batch_size = imitation_batch_size
         self.imitation_learning_rate = imitation_learning_rate
+        self.trainee_value_trains_extractor = trainee_value_trains_extractor
         self.batch_size = batch_size
         self.normalize_advantage = normalize_advantage
         self.relative_advantage_std_floor = relative_advantage_std_floor
@@ -699,7 +707,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     def _fit_trainee_critics(self, batch: A2DRolloutBufferSamples) -> None:
         """One minibatch step of V_psi(b) (and Q(b, a)) on the returns; they read only the trainee's keys."""
         trainee_obs = self.policy.trainee_observation(batch.observations)
-        value_loss = F.mse_loss(batch.returns, self.trainee.predict_values(trainee_obs).flatten())
+        value_loss = F.mse_loss(batch.returns, self._trainee_values(trainee_obs).flatten())
         self.trainee.optimizer.zero_grad()
         value_loss.backward()
         th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
@@ -713,6 +721,16 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             th.nn.utils.clip_grad_norm_(self.policy.trainee_q.parameters(), self.max_grad_norm)
             self.q_optimizer.step()
             self._q_losses.append(q_loss.item())
+
+    def _trainee_values(self, trainee_obs: PyTorchObs) -> th.Tensor:
+        """V_psi(b) for the value fit, through the shared features extractor only if
+        ``trainee_value_trains_extractor``."""
+        trainee = self.trainee
+        if self.trainee_value_trains_extractor or not trainee.share_features_extractor:
+            return trainee.predict_values(trainee_obs)
+        with th.no_grad():
+            features = trainee.extract_features(trainee_obs, trainee.features_extractor)
+        return trainee.value_net(trainee.mlp_extractor.forward_critic(features))
 
     def _replace_advantages_with_trainee_q(self) -> None:
         """Advantages Q(b, a) - V_psi(b) (appendix "Estimating the Q Function"); the returns stay GAE's."""

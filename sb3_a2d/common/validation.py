@@ -138,6 +138,7 @@ A2D_RULES: tuple[Rule, ...] = (
     flag("use_q"),
     flag("normalize_advantage"),
     flag("check_finite"),
+    flag("trainee_value_trains_extractor"),
     unit_interval("beta", "the probability that the expert acts; a callable beta is checked at each call"),
     unit_interval("beta_decay", "beta is multiplied by it after each iteration; 1 keeps beta fixed"),
     positive_int("imitation_buffer_size", "the number of observations the imitation buffer holds"),

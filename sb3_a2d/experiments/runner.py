@@ -54,6 +54,7 @@ PROGRESS_COLUMNS = (
     "divergence",
     "beta",
     "wall_clock_s",
+    "train_wall_clock_s",
 )
 #: The PyTorch devices a run may ask for
 DEVICE = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
@@ -354,6 +355,8 @@ class RunEvalCallback(BaseCallback):
         self.next_eval = 0
         self.reported = 0
         self.start = time.perf_counter()
+        #: Seconds spent in evaluations so far, which ``train_wall_clock_s`` leaves out
+        self.eval_seconds = 0.0
         self.expert_due = False
         # An expert with these settings is already committed (by an earlier attempt): it is kept as it is
         self.expert_saved = not spec.saves_expert or expert_ready(spec)
@@ -411,13 +414,18 @@ class RunEvalCallback(BaseCallback):
     def evaluate(self) -> dict[str, float]:
         """One evaluation row: the stochastic policy as the paper reports it, plus diagnostics."""
         spec = self.spec
+        started = time.perf_counter()
         row = evaluate_model(
             self.model, self.eval_env, spec.eval_episodes, spec.eval_interactions, spec.family.balanced_eval
         )
+        now = time.perf_counter()
+        self.eval_seconds += now - started
         row.update(
             interactions=self.offset + self.num_timesteps,
             own_interactions=self.num_timesteps,
-            wall_clock_s=round(time.perf_counter() - self.start, 2),
+            wall_clock_s=round(now - self.start, 2),
+            # Training alone: the run's time so far without its evaluations (the expert's saving stays in)
+            train_wall_clock_s=round(now - self.start - self.eval_seconds, 2),
         )
         if not self.expert_only:
             with open(self.partial / storage.PROGRESS_FILE, "a", newline="") as file:

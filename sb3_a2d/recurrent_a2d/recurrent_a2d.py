@@ -21,6 +21,7 @@ from sb3_a2d.common.recurrent.policies import (
     actor_latents_along,
     recurrent_constructor_parameters,
     recurrent_latent_and_value,
+    recurrent_values,
 )
 from sb3_a2d.common.recurrent.type_aliases import ImitationSequenceSamples
 from sb3_a2d.common.validation import Rule, positive_int
@@ -190,7 +191,14 @@ class RecurrentA2D(A2D):
         for _ in range(self.n_epochs):
             for batch in self.rollout_buffer.get_sequences(self.batch_size):
                 trainee_obs = self.policy.trainee_observation(batch.observations)
-                values = self._trainee_value(trainee_obs, batch.lstm_states.vf, np.zeros(len(batch.mask)))
+                no_resets = th.zeros(len(batch.mask), device=self.device)  # sequences start at episode starts
+                values = recurrent_values(
+                    self.trainee,  # type: ignore[arg-type]
+                    trainee_obs,
+                    batch.lstm_states.vf,
+                    no_resets,
+                    train_extractor=self.trainee_value_trains_extractor,
+                )
                 value_loss = th.sum(batch.mask * (batch.returns - values) ** 2) / th.sum(batch.mask)
                 self.trainee.optimizer.zero_grad()
                 value_loss.backward()

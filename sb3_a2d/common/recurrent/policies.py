@@ -40,6 +40,34 @@ def recurrent_latent_and_value(
     return latent_pi, values, RNNStates(states_pi, states_vf)
 
 
+def recurrent_values(
+    policy: RecurrentActorCriticPolicy,
+    obs: PyTorchObs,
+    vf_states: tuple[th.Tensor, ...],
+    episode_starts: th.Tensor,
+    train_extractor: bool = True,
+) -> th.Tensor:
+    """The values of a recurrent policy, as ``RecurrentActorCriticPolicy.predict_values`` (sb3-contrib, MIT)
+    computes them; with ``train_extractor=False`` a features extractor shared with the actor runs without gradient.
+    """
+    extractor = policy.vf_features_extractor
+    if train_extractor or not policy.share_features_extractor:
+        features = policy.extract_features(obs, extractor)  # type: ignore[call-arg]
+    else:
+        with th.no_grad():
+            features = policy.extract_features(obs, extractor)  # type: ignore[call-arg]
+    states = (vf_states[0], vf_states[1])
+    if policy.lstm_critic is not None:
+        latent_vf, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_critic)  # type: ignore[arg-type]
+    elif policy.shared_lstm:
+        latent_pi, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_actor)  # type: ignore[arg-type]
+        latent_vf = latent_pi.detach()
+    else:
+        assert policy.critic is not None
+        latent_vf = policy.critic(features)
+    return policy.value_net(policy.mlp_extractor.forward_critic(latent_vf)).flatten()
+
+
 def actor_latents_along(
     policy: RecurrentActorCriticPolicy,
     observations: PyTorchObs,
