@@ -19,8 +19,10 @@
 # - Iterations of 512 interactions (8 envs x 64 steps) and one pass over D each, where the paper has 2048 and two
 #   passes: the expert's trust region, not the samples, limits how fast it adapts to the trainee, so more and
 #   smaller iterations reach the POMDP optimum in fewer interactions; a sample stays in D for about ten iterations,
-#   so one pass imitates it often enough. Minibatches of 256 (as in the PPO baselines' entries) batch the image
-#   passes.
+#   so one pass imitates it often enough. beta decays by 0.946 = 0.8^(1/4) per iteration, the paper's 0.8 per 2048
+#   interactions: decayed 0.8 per iteration, beta would hand the rollouts to the trainee before the expert has
+#   found the goal, and some seeds' experts then learn to stand against a wall. Minibatches of 256 (as in the PPO
+#   baselines' entries) batch the image passes.
 # - The TRPO update is the paper's for the gridworlds: under the PPO update (a2d.yml's algorithm) the expert
 #   learns to exploit Frozen Lake's hidden ice and the trainee's average of it walks onto the ice, also with the
 #   PPO epochs stopped early at TRPO's KL and with a stronger divergence term (the A2D results page shows the runs).
@@ -36,6 +38,7 @@ a2d_envs/FrozenLake-v0: &gridworld
   ent_coef: 0.01
   n_envs: 8
   n_steps: 64
+  beta_decay: 0.946
   batch_size: 256
   imitation_epochs: 1
   imitation_batch_size: 256

@@ -1,0 +1,82 @@
+"""Learning per interaction before and after a change of settings: each method's median stochastic return over its
+seeds at a few budget points, from two results roots of the experiment runner (e.g. the committed runs of an
+earlier commit, checked out with ``git worktree add``, and today's).
+
+A method learns worse when its median after the change is below the one before at some point, by more than
+``--margin``; the table marks it. The value at a budget point is a run's last evaluation at or before it.
+``--csv`` writes the table with both roots' commits (from their runs' provenance).
+
+    python benchmarks/fairness.py --suite gridworld --before /tmp/old/results/gridworld --after results/gridworld \\
+        --points 102400 204800 389120 --csv results/benchmarks/fairness_gridworld.csv
+"""
+
+import argparse
+import csv
+import statistics
+from collections import defaultdict
+from pathlib import Path
+
+from sb3_a2d.experiments import storage
+from sb3_a2d.experiments.families import FAMILIES
+from sb3_a2d.experiments.report import method_of
+
+
+def at_points(results: Path, points: list[int]) -> tuple[dict[tuple[str, str], list[list[float]]], set[str]]:
+    """``(env, method) -> per point, the finished runs' returns there`` and the commits the runs record."""
+    values: dict[tuple[str, str], list[list[float]]] = defaultdict(lambda: [[] for _ in points])
+    commits = set()
+    for run in storage.read_runs(results):
+        if run["result"] is None:
+            continue
+        commits.add(str(run["result"].get("provenance", {}).get("git", {}).get("commit", "unrecorded"))[:10])
+        rows = storage.progress_rows(run["folder"] / storage.PROGRESS_FILE)
+        key = (run["env"], method_of(run["method_folder"]))
+        for index, point in enumerate(points):
+            reached = [row for row in rows if row["interactions"] <= point]
+            if reached:
+                values[key][index].append(reached[-1]["trainee_return"])
+    return values, commits
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--suite", default="gridworld", choices=list(FAMILIES))
+    parser.add_argument("--before", type=Path, required=True, help="results root of the earlier settings")
+    parser.add_argument("--after", type=Path, required=True, help="results root of the new settings")
+    parser.add_argument("--points", type=int, nargs="+", required=True, help="budget points, in interactions")
+    parser.add_argument("--margin", type=float, default=0.3, help="a drop of more than this counts as worse")
+    parser.add_argument("--min-seeds", type=int, default=3, help="points with fewer seeds on either side: —")
+    parser.add_argument("--csv", type=Path, default=None)
+    args = parser.parse_args()
+    before, before_commits = at_points(args.before, args.points)
+    after, after_commits = at_points(args.after, args.points)
+    print(f"before: {args.before} (commits {', '.join(sorted(before_commits))})")
+    print(f"after : {args.after} (commits {', '.join(sorted(after_commits))})")
+    header = ["env", "method"] + [f"{point:,}: before → after (seeds)" for point in args.points] + ["worse"]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    rows = []
+    for key in sorted(set(before) & set(after)):
+        cells, worse = [], False
+        for index in range(len(args.points)):
+            old, new = before[key][index], after[key][index]
+            if min(len(old), len(new)) < args.min_seeds:
+                cells.append("—")
+                continue
+            old_median, new_median = statistics.median(old), statistics.median(new)
+            worse = worse or new_median < old_median - args.margin
+            cells.append(f"{old_median:.2f} → {new_median:.2f} ({len(old)}, {len(new)})")
+        rows.append([*key, *cells, "yes" if worse else "no"])
+        print("| " + " | ".join(rows[-1]) + " |")
+    if args.csv is not None:
+        args.csv.parent.mkdir(parents=True, exist_ok=True)
+        with open(args.csv, "w", newline="") as file:
+            writer = csv.writer(file)
+            writer.writerow(["# before", str(args.before), " ".join(sorted(before_commits))])
+            writer.writerow(["# after", str(args.after), " ".join(sorted(after_commits))])
+            writer.writerow(header)
+            writer.writerows(rows)
+
+
+if __name__ == "__main__":
+    main()
