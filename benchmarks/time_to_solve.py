@@ -50,10 +50,17 @@ def main() -> None:
     parser.add_argument("--eval-freq", type=int, default=2048, help="interactions between evaluations")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, required=True, help="results root of these runs (kept, resumable)")
+    parser.add_argument("--write", type=Path, default=None, help="also write the printed lines to this file")
     args = parser.parse_args()
-    print(machine_line())
+    lines: list[str] = []
+
+    def say(line: str) -> None:
+        print(line)
+        lines.append(line)
+
+    say(machine_line())
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    print(f"commit {commit or 'unknown'}, python {sys.version.split()[0]}")
+    say(f"commit {commit or 'unknown'}, python {sys.version.split()[0]}")
     # The expert of AIL and Pre-Enc is saved at the suite's expert budget: the run budget must reach it
     run_main(
         [
@@ -62,9 +69,9 @@ def main() -> None:
             "--expert-budget", str(min(args.budget, 122_880)), "--out", str(args.out),
         ]
     )  # fmt: skip
-    print(f"\nfirst evaluation within {TOLERANCE} of the optimum, {args.seeds} seeds, budget {args.budget:,}")
-    print("| env | method | training s to solve, median (per seed) | interactions (median) | evaluation s | solved |")
-    print("|---|---|---|---|---|---|")
+    say(f"\nfirst evaluation within {TOLERANCE} of the optimum, {args.seeds} seeds, budget {args.budget:,}")
+    say("| env | method | training s to solve, median (per seed) | interactions (median) | evaluation s | solved |")
+    say("|---|---|---|---|---|---|")
     for env in args.env:
         best = optima(env)
         for method in args.methods.split(","):
@@ -90,11 +97,14 @@ def main() -> None:
             )
             median_interactions = statistics.median(ranked_interactions)
             interactions_text = "—" if median_interactions == float("inf") else f"{median_interactions:,.0f}"
-            print(
+            say(
                 f"| {env} | {method} | {median_text} ({per_seed}) | {interactions_text} | "
                 f"{statistics.median(eval_seconds):.0f} | {len(done)}/{len(seconds)} |"
             )
-    print(machine_line())
+    say(machine_line())
+    if args.write is not None:
+        args.write.parent.mkdir(parents=True, exist_ok=True)
+        args.write.write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

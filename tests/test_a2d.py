@@ -414,6 +414,9 @@ def test_imitation_buffer_is_fifo():
     assert sorted(buffer.observations["x"].flatten()) == [12, 13, 14, 15, 16]
     batches = list(buffer.get(batch_size=2))
     assert [len(batch["x"]) for batch in batches] == [2, 2, 1]
+    newest = th.cat([batch["x"] for batch in buffer.get(batch_size=2, newest=3)]).flatten().tolist()
+    assert sorted(newest) == [14, 15, 16]  # the newest slots wrap around the end of the storage
+    assert len(next(buffer.get(newest=99))["x"]) == 5
     with pytest.raises(ValueError, match="positive"):
         ImitationBuffer(0, space)
 
@@ -776,6 +779,24 @@ def test_each_class_refuses_the_others_arguments(algo, name, value, fix):
 def test_trpo_bad_input():
     with pytest.raises(ValueError, match=r"target_kl=0\.0 is not accepted.*trust region"):
         A2DTRPO("MultiInputPolicy", tiger_door(), target_kl=0.0, **SMALL[A2DTRPO])
+
+
+def test_divergence_is_measured_on_the_newest_rollout():
+    """F(psi) after the projection is the mean KL over the observations of the latest rollout, not all of D."""
+    model = A2D("MultiInputPolicy", tiger_door(), **COMPACT, seed=0)
+    fresh_rollout(model)
+    fresh_rollout(model)
+    assert model.imitation_buffer.size() == 2 * model.n_steps
+    storage = model.imitation_buffer.observations
+    newest = {key: th.as_tensor(value[model.n_steps : 2 * model.n_steps]) for key, value in storage.items()}
+    everything = {key: th.as_tensor(value[: 2 * model.n_steps]) for key, value in storage.items()}
+    with th.no_grad():
+        kl_newest, kl_all = (
+            kl_divergence(model.policy.expert_distribution(obs), model.policy.trainee_distribution(obs)).mean().item()
+            for obs in (newest, everything)
+        )
+    assert model.divergence_on_buffer() == pytest.approx(kl_newest, rel=1e-5)
+    assert kl_newest != pytest.approx(kl_all, rel=1e-3)
 
 
 def test_kl_projection_reduces_divergence():

@@ -16,13 +16,14 @@
 # - gamma 0.995, gae_lambda 0.9 and ent_coef 0.01, the paper's values for these envs (as in ppo.yml): episodes
 #   of up to 100 steps whose only rewards come at the end, and a lambda below 1 that lessens the bias of the
 #   asymmetric gradient (the paper's appendix).
-# - Iterations of 512 interactions (8 envs x 64 steps) and one pass over D each, where the paper has 2048 and two
-#   passes: the expert's trust region, not the samples, limits how fast it adapts to the trainee, so more and
-#   smaller iterations reach the POMDP optimum in fewer interactions; a sample stays in D for about ten iterations,
-#   so one pass imitates it often enough. beta decays by 0.946 = 0.8^(1/4) per iteration, the paper's 0.8 per 2048
-#   interactions: decayed 0.8 per iteration, beta would hand the rollouts to the trainee before the expert has
-#   found the goal, and some seeds' experts then learn to stand against a wall. Minibatches of 256 (as in the PPO
-#   baselines' entries) batch the image passes.
+# - Iterations of 1024 interactions (8 envs x 128 steps) and one pass over D each, where the paper has 2048 and
+#   two passes: the expert's trust region, not the samples, limits how fast it adapts to the trainee, so more and
+#   smaller iterations reach the POMDP optimum in fewer interactions, and a sample still stays in D for about five
+#   iterations. Halving them again, some seeds' experts learned to stand against a wall within their first
+#   iterations, from steps as large as the trust region on the noise of a few hundred episodes. beta decays by
+#   0.894 = 0.8^(1/2) per iteration, the paper's 0.8 per 2048 interactions: decayed faster, beta hands the
+#   rollouts to the trainee before the expert has found the goal. Minibatches of 256 (as in the PPO baselines'
+#   entries) batch the image passes.
 # - The TRPO update is the paper's for the gridworlds: under the PPO update (a2d.yml's algorithm) the expert
 #   learns to exploit Frozen Lake's hidden ice and the trainee's average of it walks onto the ice, also with the
 #   PPO epochs stopped early at TRPO's KL and with a stronger divergence term (the A2D results page shows the runs).
@@ -37,8 +38,8 @@ a2d_envs/FrozenLake-v0: &gridworld
   gae_lambda: 0.9
   ent_coef: 0.01
   n_envs: 8
-  n_steps: 64
-  beta_decay: 0.946
+  n_steps: 128
+  beta_decay: 0.894
   batch_size: 256
   imitation_epochs: 1
   imitation_batch_size: 256

@@ -785,11 +785,14 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         return kl_divergence(expert_distribution, self.policy.trainee_distribution(batch)).mean()
 
     def divergence_on_buffer(self, batch_size: int = 1024) -> float:
-        """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) over the imitation buffer D, under the current policies."""
+        """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) under the current policies, over the newest rollout's
+        observations in the imitation buffer D. Those are samples of the occupancy of the mixture now, which F's
+        expectation is over; D's older rollouts came from earlier mixtures (and measuring them every iteration
+        would cost a pass over D)."""
         self.policy.set_training_mode(False)
         total, count = 0.0, 0
         with th.no_grad():
-            for obs in self.imitation_buffer.get(batch_size, shuffle=False):
+            for obs in self.imitation_buffer.get(batch_size, shuffle=False, newest=self.n_steps * self.n_envs):
                 kl = kl_divergence(self.policy.expert_distribution(obs), self.policy.trainee_distribution(obs))
                 total += kl.sum().item()
                 count += len(kl)

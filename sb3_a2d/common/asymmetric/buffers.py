@@ -166,10 +166,20 @@ class ImitationBuffer:
             self.full = True
         self.pos = (self.pos + n_new) % self.buffer_size
 
-    def get(self, batch_size: int | None = None, shuffle: bool = True) -> Generator[TensorDict, None, None]:
-        """Yield the held observations as tensor dicts in minibatches (one pass over D)."""
-        size = self.size()
+    def get(
+        self, batch_size: int | None = None, shuffle: bool = True, newest: int | None = None
+    ) -> Generator[TensorDict, None, None]:
+        """Yield the held observations as tensor dicts in minibatches (one pass over D).
+
+        :param batch_size: Minibatch size (``None``: one batch)
+        :param shuffle: Whether the minibatches are drawn in a random order
+        :param newest: If given, only the newest this many observations (all of D if it holds fewer)
+        """
+        size = self.size() if newest is None else min(newest, self.size())
         indices = np.random.permutation(size) if shuffle else np.arange(size)
+        if size < self.size():
+            # The newest observations are the `size` slots before pos (wrapping around)
+            indices = (self.pos - size + indices) % self.buffer_size
         batch_size = size if batch_size is None else batch_size
         for start in range(0, size, batch_size):
             batch = indices[start : start + batch_size]
