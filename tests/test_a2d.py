@@ -668,9 +668,17 @@ def test_trainee_value_fit_trains_the_shared_extractor_only_if_asked(trains_extr
     fresh_rollout(model)
     actor_extractor, value_head = _trainee_extractor_and_value_head(model)
     own_extractor = [param.detach().clone() for param in model.trainee.vf_features_extractor.parameters()]
+    batch = next(model.rollout_buffer.get(32))
+    stores = share and not trains_extractor
+    assert model.rollout_buffer.trainee_features_dim == (model.trainee.features_dim if stores else 0)
+    if stores:
+        # The features the rollout stored are the trainee's on those observations (it has not moved since)
+        with th.no_grad():
+            features = model.trainee.extract_features(model.policy.trainee_observation(batch.observations))
+        assert th.allclose(batch.trainee_features, features, atol=1e-5)
     model.policy.set_training_mode(True)
     model._trainee_value_losses = []
-    model._fit_trainee_critics(next(model.rollout_buffer.get(32)))
+    model._fit_trainee_critics(batch)
     actor_after, value_after = _trainee_extractor_and_value_head(model)
     assert not all(th.equal(a, b) for a, b in zip(value_head, value_after))
     moved = not all(th.equal(a, b) for a, b in zip(actor_extractor, actor_after))

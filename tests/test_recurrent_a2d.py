@@ -169,11 +169,17 @@ def test_projection_lowers_the_divergence_over_sequences() -> None:
     assert model.divergence < 0.5 * before
 
 
+@pytest.mark.parametrize("share", [True, False])
 @pytest.mark.parametrize("enable_critic_lstm", [True, False])
-def test_value_fit_values_are_the_policys_values(enable_critic_lstm) -> None:
+def test_value_fit_values_are_the_policys_values(enable_critic_lstm, share) -> None:
     """recurrent_values, which the value fit calls, computes RecurrentActorCriticPolicy.predict_values, with or
-    without the extractor's gradient (the critic's own LSTM, or a feed-forward critic beside the actor's LSTM)."""
-    trainee_kwargs = {**TRAINEE["trainee_kwargs"], "enable_critic_lstm": enable_critic_lstm}
+    without the extractor's gradient (the critic's own LSTM, or a feed-forward critic beside the actor's LSTM; a
+    shared features extractor or one per network)."""
+    trainee_kwargs = {
+        **TRAINEE["trainee_kwargs"],
+        "enable_critic_lstm": enable_critic_lstm,
+        "share_features_extractor": share,
+    }
     model = make_model(policy_kwargs={**TRAINEE, "trainee_kwargs": trainee_kwargs})
     trainee = model.trainee
     obs = {"view": th.rand(5, *model.observation_space["view"].shape)}

@@ -69,7 +69,12 @@ def latent_and_value(policy: ActorCriticPolicy, obs: PyTorchObs) -> tuple[th.Ten
 
     Same computation as ``ActorCriticPolicy.forward`` (Stable-Baselines3, MIT), stopping before the distribution.
     """
-    features = policy.extract_features(obs)
+    return latent_and_value_from_features(policy, policy.extract_features(obs))
+
+
+def latent_and_value_from_features(policy: ActorCriticPolicy, features: Any) -> tuple[th.Tensor, th.Tensor]:
+    """:func:`latent_and_value` from the output of ``policy.extract_features`` (a pair of tensors without a shared
+    features extractor)."""
     if policy.share_features_extractor:
         latent_pi, latent_vf = policy.mlp_extractor(features)
     else:
@@ -140,9 +145,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     :param imitation_learning_rate: Learning rate of the trainee's imitation optimizer
     :param trainee_value_trains_extractor: Whether the trainee's value loss also trains the features extractor
         that its actor shares (SB3's ``share_features_extractor=True``). ``False``: the extractor is the actor's,
-        shaped by the projection alone, and the value head reads its features. The value fit then runs the
-        extractor forward only, a fraction of its cost with a CNN, and its gradients cannot pull the features
-        away from what imitating the expert needs. Where the extractor has no parameters (vector observations)
+        shaped by the projection alone, and the value head reads its features, stored by the rollout. The value
+        fit then does not run the extractor (with a CNN, most of its cost), and its gradients cannot pull the
+        features away from what imitating the expert needs. Where the extractor has no parameters (vector observations)
         or the value function has its own (``share_features_extractor=False``), it changes nothing
     :param learning_rate: Learning rate of the expert (policy and value) and of the trainee's value function
     :param n_steps: Number of steps per environment per iteration
@@ -449,9 +454,19 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             )
 
     def _build_buffers(self, stored_space: spaces.Dict) -> None:
-        """The rollout buffer and the imitation buffer D, on the keys some network reads."""
+        """The rollout buffer and the imitation buffer D, on the keys some network reads. The rollout buffer keeps
+        the trainee's features when the value fit reads them without training the extractor that produced them:
+        the trainee does not move between the rollout and the value fit, so they are its features then."""
+        stores_features = not self.trainee_value_trains_extractor and self.trainee.share_features_extractor
         self.rollout_buffer = A2DRolloutBuffer(
-            self.n_steps, stored_space, self.action_space, self.device, self.gae_lambda, self.gamma, self.n_envs
+            self.n_steps,
+            stored_space,
+            self.action_space,
+            self.device,
+            self.gae_lambda,
+            self.gamma,
+            self.n_envs,
+            trainee_features_dim=self.trainee.features_dim if stores_features else 0,
         )
         self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
 
@@ -569,7 +584,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, Any]]:
         """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
         expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
-        trainee_latent, trainee_value = self._trainee_latent_and_value(self.policy.trainee_observation(obs))
+        trainee_latent, trainee_value, trainee_features = self._trainee_latent_and_value(
+            self.policy.trainee_observation(obs)
+        )
         expert_params = action_distribution_params(self.expert, expert_latent)
         trainee_params = action_distribution_params(self.trainee, trainee_latent)
         if isinstance(self.action_space, spaces.Discrete):
@@ -602,11 +619,18 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             "trainee_value": trainee_value,
             "mixture_value": self.beta * expert_value + (1.0 - self.beta) * trainee_value,
             "trainee_distribution_params": trainee_params,
+            "trainee_features": trainee_features,
         }
 
-    def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
-        """The trainee's actor latent and V_psi(b) at a rollout step."""
-        return latent_and_value(self.trainee, trainee_obs)
+    def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
+        """The trainee's actor latent, V_psi(b) and, if the rollout buffer stores them, its features at a rollout
+        step."""
+        features = self.trainee.extract_features(trainee_obs)
+        latent, value = latent_and_value_from_features(self.trainee, features)
+        if self.rollout_buffer.trainee_features_dim == 0:
+            return latent, value, None
+        assert isinstance(features, th.Tensor)  # stored only for a shared extractor, whose output is one tensor
+        return latent, value, features
 
     def _mixture_value(self, obs: PyTorchObs) -> th.Tensor:
         """V_beta = beta V_theta(s) + (1 - beta) V_psi(b) (Algorithm 1, line 10)."""
@@ -707,7 +731,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     def _fit_trainee_critics(self, batch: A2DRolloutBufferSamples) -> None:
         """One minibatch step of V_psi(b) (and Q(b, a)) on the returns; they read only the trainee's keys."""
         trainee_obs = self.policy.trainee_observation(batch.observations)
-        value_loss = F.mse_loss(batch.returns, self._trainee_values(trainee_obs).flatten())
+        value_loss = F.mse_loss(batch.returns, self._trainee_values(batch, trainee_obs).flatten())
         self.trainee.optimizer.zero_grad()
         value_loss.backward()
         th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
@@ -722,15 +746,13 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             self.q_optimizer.step()
             self._q_losses.append(q_loss.item())
 
-    def _trainee_values(self, trainee_obs: PyTorchObs) -> th.Tensor:
+    def _trainee_values(self, batch: A2DRolloutBufferSamples, trainee_obs: PyTorchObs) -> th.Tensor:
         """V_psi(b) for the value fit, through the shared features extractor only if
-        ``trainee_value_trains_extractor``."""
+        ``trainee_value_trains_extractor``: otherwise from the features the rollout stored."""
         trainee = self.trainee
         if self.trainee_value_trains_extractor or not trainee.share_features_extractor:
             return trainee.predict_values(trainee_obs)
-        with th.no_grad():
-            features = trainee.extract_features(trainee_obs, trainee.features_extractor)
-        return trainee.value_net(trainee.mlp_extractor.forward_critic(features))
+        return trainee.value_net(trainee.mlp_extractor.forward_critic(batch.trainee_features))
 
     def _replace_advantages_with_trainee_q(self) -> None:
         """Advantages Q(b, a) - V_psi(b) (appendix "Estimating the Q Function"); the returns stay GAE's."""

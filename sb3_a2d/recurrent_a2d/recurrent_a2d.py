@@ -132,13 +132,13 @@ class RecurrentA2D(A2D):
         step["lstm_states"] = lstm_states
         return actions, step
 
-    def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor]:
+    def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor, None]:
         assert self._last_lstm_states is not None
         episode_starts = th.as_tensor(self._last_episode_starts, dtype=th.float32, device=self.device)
         latent_pi, values, self._last_lstm_states = recurrent_latent_and_value(
             self.trainee, trainee_obs, self._last_lstm_states, episode_starts
         )
-        return latent_pi, values
+        return latent_pi, values, None  # the value fit runs the LSTM again over sequences: no features stored
 
     def _trainee_value(
         self, trainee_obs: PyTorchObs, vf_states: tuple[th.Tensor, ...], starts: np.ndarray
@@ -193,7 +193,7 @@ class RecurrentA2D(A2D):
                 trainee_obs = self.policy.trainee_observation(batch.observations)
                 no_resets = th.zeros(len(batch.mask), device=self.device)  # sequences start at episode starts
                 values = recurrent_values(
-                    self.trainee,  # type: ignore[arg-type]
+                    self.trainee,
                     trainee_obs,
                     batch.lstm_states.vf,
                     no_resets,

@@ -22,7 +22,9 @@ class A2DRolloutBuffer(DictRolloutBuffer):
     GAE runs on the mixture's value), it stores the expert's and the trainee's log-probabilities of the action
     taken, their own value estimates V_theta(s) and V_psi(b), and the parameters of the trainee's action
     distribution pi_psi(. | b) (see :func:`~sb3_a2d.common.asymmetric.policies.action_distribution_params`): the
-    expert's update reads the trainee's distribution from them instead of running the trainee again.
+    expert's update reads the trainee's distribution from them instead of running the trainee again. With
+    ``trainee_features_dim`` > 0 it also stores the output of the trainee's features extractor, which the value fit
+    reads when the value loss does not train that extractor.
 
     :param buffer_size: Number of steps per environment
     :param observation_space: Dict observation space (the union of expert and trainee keys)
@@ -31,6 +33,7 @@ class A2DRolloutBuffer(DictRolloutBuffer):
     :param gae_lambda: Factor for trade-off of bias vs variance for Generalized Advantage Estimator
     :param gamma: Discount factor
     :param n_envs: Number of parallel environments
+    :param trainee_features_dim: Size of the trainee's features to store at every step; 0 stores none
     """
 
     expert_log_probs: np.ndarray
@@ -38,14 +41,22 @@ class A2DRolloutBuffer(DictRolloutBuffer):
     expert_values: np.ndarray
     trainee_values: np.ndarray
     trainee_distribution_params: np.ndarray
+    trainee_features: np.ndarray
 
     _extra_fields = ("expert_log_probs", "trainee_log_probs", "expert_values", "trainee_values")
 
     def __init__(
-        self, buffer_size: int, observation_space: spaces.Dict, action_space: spaces.Space, *args: Any, **kwargs: Any
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        *args: Any,
+        trainee_features_dim: int = 0,
+        **kwargs: Any,
     ):
         # Read by reset(), which the parent's __init__ calls
         self.n_distribution_params = distribution_params_dim(action_space)
+        self.trainee_features_dim = trainee_features_dim
         super().__init__(buffer_size, observation_space, action_space, *args, **kwargs)
 
     def reset(self) -> None:
@@ -54,6 +65,7 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         self.trainee_distribution_params = np.zeros(
             (self.buffer_size, self.n_envs, self.n_distribution_params), dtype=np.float32
         )
+        self.trainee_features = np.zeros((self.buffer_size, self.n_envs, self.trainee_features_dim), dtype=np.float32)
         super().reset()
 
     def add(  # type: ignore[override]
@@ -64,6 +76,7 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         expert_value: th.Tensor,
         trainee_value: th.Tensor,
         trainee_distribution_params: th.Tensor,
+        trainee_features: th.Tensor | None = None,
         **kwargs: Any,
     ) -> None:
         """
@@ -74,7 +87,16 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         :param expert_value: V_theta(s)
         :param trainee_value: V_psi(b)
         :param trainee_distribution_params: The parameters of pi_psi(. | b), one row per env
+        :param trainee_features: The output of the trainee's features extractor, one row per env (needed exactly
+            when the buffer stores features)
         """
+        if (trainee_features is not None) != (self.trainee_features_dim > 0):
+            raise ValueError(
+                f"This buffer stores trainee features of size {self.trainee_features_dim}: pass trainee_features "
+                "exactly when that size is positive"
+            )
+        if trainee_features is not None:
+            self.trainee_features[self.pos] = trainee_features.cpu().numpy()
         self.expert_log_probs[self.pos] = expert_log_prob.cpu().numpy().flatten()
         self.trainee_log_probs[self.pos] = trainee_log_prob.cpu().numpy().flatten()
         self.expert_values[self.pos] = expert_value.cpu().numpy().flatten()
@@ -91,6 +113,7 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         "returns",
         *_extra_fields,
         "trainee_distribution_params",
+        "trainee_features",
     )
 
     def flatten(self) -> None:
@@ -122,6 +145,7 @@ class A2DRolloutBuffer(DictRolloutBuffer):
             expert_values=self.to_torch(self.expert_values[batch_inds].flatten()),
             trainee_values=self.to_torch(self.trainee_values[batch_inds].flatten()),
             trainee_distribution_params=self.to_torch(self.trainee_distribution_params[batch_inds]),
+            trainee_features=self.to_torch(self.trainee_features[batch_inds]),
         )
 
 

@@ -25,3 +25,5 @@ class A2DRolloutBufferSamples(NamedTuple):
     trainee_values: th.Tensor
     #: The parameters of the trainee's action distribution at the rollout (see ``action_distribution_params``)
     trainee_distribution_params: th.Tensor
+    #: The trainee's features at the rollout, if the buffer stores them (else no columns)
+    trainee_features: th.Tensor

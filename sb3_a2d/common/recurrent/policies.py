@@ -50,17 +50,18 @@ def recurrent_values(
     """The values of a recurrent policy, as ``RecurrentActorCriticPolicy.predict_values`` (sb3-contrib, MIT)
     computes them; with ``train_extractor=False`` a features extractor shared with the actor runs without gradient.
     """
+    # BasePolicy's extract_features, as sb3-contrib's predict_values calls it: the value's own extractor if it has one
     extractor = policy.vf_features_extractor
     if train_extractor or not policy.share_features_extractor:
-        features = policy.extract_features(obs, extractor)  # type: ignore[call-arg]
+        features = BasePolicy.extract_features(policy, obs, extractor)
     else:
         with th.no_grad():
-            features = policy.extract_features(obs, extractor)  # type: ignore[call-arg]
+            features = BasePolicy.extract_features(policy, obs, extractor)
     states = (vf_states[0], vf_states[1])
     if policy.lstm_critic is not None:
-        latent_vf, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_critic)  # type: ignore[arg-type]
+        latent_vf, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_critic)
     elif policy.shared_lstm:
-        latent_pi, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_actor)  # type: ignore[arg-type]
+        latent_pi, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_actor)
         latent_vf = latent_pi.detach()
     else:
         assert policy.critic is not None
