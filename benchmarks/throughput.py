@@ -10,7 +10,7 @@ Two pairs, in one run:
 
 PPO reads only the image (the trainee's view); A2D additionally runs its expert (an MLP on ``state``), the
 trainee's value function and the projection. ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
-against the number of envs (with the same 2048 interactions per iteration) and the minibatch size, for picking
+against the number of envs (with the entry's interactions per iteration) and the minibatch size, for picking
 settings on another machine. The load average is printed: compare numbers from one run on an idle machine.
 
     python benchmarks/throughput.py --steps 8192
@@ -19,7 +19,9 @@ settings on another machine. The load average is printed: compare numbers from o
 
 import argparse
 import os
+import subprocess
 import time
+from pathlib import Path
 from typing import Any
 
 import rl_zoo3
@@ -33,7 +35,7 @@ from sb3_a2d.experiments.runner import resolve
 from sb3_a2d.zoo import register_zoo_algorithms
 
 ENV = "a2d_envs/TigerDoor-v0"
-#: Interactions per iteration of the scale table (the zoo entry's 8 envs x 256 steps)
+#: Interactions per iteration of the defaults pair (the constructors' n_steps on one env)
 ITERATION = 2048
 
 
@@ -62,13 +64,22 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=8, help="envs of the defaults pair")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (the runner uses 1 per run)")
     parser.add_argument("--scale", action="store_true", help="also A2D (Image) against env count and minibatch")
+    parser.add_argument("--write", type=Path, default=None, help="also write the printed lines to this file")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     register_zoo_algorithms()
-    print(f"Tiger Door (image), {args.steps} timed env steps per model, {args.threads} torch thread(s), {load_line()}")
+    lines: list[str] = []
+
+    def say(line: str) -> None:
+        print(line, flush=True)
+        lines.append(line)
+
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    say(f"commit {commit or 'unknown'}, torch {th.__version__}")
+    say(f"Tiger Door (image), {args.steps} timed env steps per model, {args.threads} torch thread(s), {load_line()}")
 
     zoo = {method: steps_per_second(zoo_model(method), args.steps) for method in ("rl_image", "a2d_image")}
-    print(f"zoo entries : RL (Image) {zoo['rl_image']:7.1f}, A2D (Image) {zoo['a2d_image']:7.1f} env-steps/s, "
+    say(f"zoo entries : RL (Image) {zoo['rl_image']:7.1f}, A2D (Image) {zoo['a2d_image']:7.1f} env-steps/s, "
           f"ratio A2D / PPO = {zoo['a2d_image'] / zoo['rl_image']:.2f}")  # fmt: skip
 
     def env(keys: tuple[str, ...]) -> Any:
@@ -78,21 +89,23 @@ def main() -> None:
     ppo = PPO("MultiInputPolicy", env(("image",)), n_steps=n_steps, seed=0, device="cpu")
     a2d = A2D("MultiInputPolicy", env(("state", "image")), n_steps=n_steps, seed=0, device="cpu")
     defaults = {"ppo": steps_per_second(ppo, args.steps), "a2d": steps_per_second(a2d, args.steps)}
-    print(f"defaults ({args.n_envs} envs x {n_steps} steps): PPO {defaults['ppo']:7.1f}, A2D {defaults['a2d']:7.1f} "
+    say(f"defaults ({args.n_envs} envs x {n_steps} steps): PPO {defaults['ppo']:7.1f}, A2D {defaults['a2d']:7.1f} "
           f"env-steps/s, ratio A2D / PPO = {defaults['a2d'] / defaults['ppo']:.2f}")  # fmt: skip
 
     if args.scale:
-        print(f"\nA2D (Image) at its zoo entry, {ITERATION} interactions per iteration, env-steps/s")
+        entry = resolve("gridworld", "TigerDoor", "a2d_image")
+        iteration = entry.config.n_envs * entry.hyperparams["n_steps"]
+        say(f"\nA2D (Image) at its zoo entry, {iteration} interactions per iteration, env-steps/s")
         batches = (64, 128, 256, 512)
-        print("| envs | " + " | ".join(f"minibatch {batch}" for batch in batches) + " |")
-        print("|---|" + "---|" * len(batches))
+        say("| envs | " + " | ".join(f"minibatch {batch}" for batch in batches) + " |")
+        say("|---|" + "---|" * len(batches))
         for n_envs in (1, 8, 32):
             speeds = [
                 steps_per_second(
                     zoo_model(
                         "a2d_image",
                         n_envs=n_envs,
-                        n_steps=ITERATION // n_envs,
+                        n_steps=iteration // n_envs,
                         batch_size=batch,
                         imitation_batch_size=batch,
                     ),
@@ -100,8 +113,11 @@ def main() -> None:
                 )
                 for batch in batches
             ]
-            print(f"| {n_envs} | " + " | ".join(f"{speed:.0f}" for speed in speeds) + " |")
-    print(load_line())
+            say(f"| {n_envs} | " + " | ".join(f"{speed:.0f}" for speed in speeds) + " |")
+    say(load_line())
+    if args.write is not None:
+        args.write.parent.mkdir(parents=True, exist_ok=True)
+        args.write.write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@
 #
 # Each entry holds only what is specific to its env; every other argument is the constructor's default, which is
 # chosen for the algorithm, not for an env. `beta` stays out of the entries because `-i` (resume) passes the
-# entry's values over the saved model's. 8 envs batch the rollout's network calls.
+# entry's values over the saved model's. 2048 interactions per iteration as 8 envs x 256 steps, which batches the
+# rollout's network calls.
 #
 # The paper's gridworlds: the env returns all three views (state, compact, image); the expert reads the
 # privileged `state`, the trainee the deployable noisy `image` through the small CNN, whose patches are the
@@ -16,14 +17,6 @@
 # - gamma 0.995, gae_lambda 0.9 and ent_coef 0.01, the paper's values for these envs (as in ppo.yml): episodes
 #   of up to 100 steps whose only rewards come at the end, and a lambda below 1 that lessens the bias of the
 #   asymmetric gradient (the paper's appendix).
-# - Iterations of 1024 interactions (8 envs x 128 steps) and one pass over D each, where the paper has 2048 and
-#   two passes: the expert's trust region, not the samples, limits how fast it adapts to the trainee, so more and
-#   smaller iterations reach the POMDP optimum in fewer interactions, and a sample still stays in D for about five
-#   iterations. Halving them again, some seeds' experts learned to stand against a wall within their first
-#   iterations, from steps as large as the trust region on the noise of a few hundred episodes. beta decays by
-#   0.894 = 0.8^(1/2) per iteration, the paper's 0.8 per 2048 interactions: decayed faster, beta hands the
-#   rollouts to the trainee before the expert has found the goal. Minibatches of 256 (as in the PPO baselines'
-#   entries) batch the image passes.
 # - The TRPO update is the paper's for the gridworlds: under the PPO update (a2d.yml's algorithm) the expert
 #   learns to exploit Frozen Lake's hidden ice and the trainee's average of it walks onto the ice, also with the
 #   PPO epochs stopped early at TRPO's KL and with a stronger divergence term (the A2D results page shows the runs).
@@ -38,11 +31,7 @@ a2d_envs/FrozenLake-v0: &gridworld
   gae_lambda: 0.9
   ent_coef: 0.01
   n_envs: 8
-  n_steps: 128
-  beta_decay: 0.894
-  batch_size: 256
-  imitation_epochs: 1
-  imitation_batch_size: 256
+  n_steps: 256
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
 
 a2d_envs/TigerDoor-v0:
