@@ -28,7 +28,7 @@ def at_points(results: Path, points: list[int]) -> tuple[dict[tuple[str, str], l
     for run in storage.read_runs(results):
         if run["result"] is None:
             continue
-        commits.add(str(run["result"].get("provenance", {}).get("git", {}).get("commit", "unrecorded"))[:10])
+        commits.add(str(run["result"].get("provenance", {}).get("git_commit", "unrecorded"))[:10])
         rows = storage.progress_rows(run["folder"] / storage.PROGRESS_FILE)
         key = (run["env"], method_of(run["method_folder"]))
         for index, point in enumerate(points):
