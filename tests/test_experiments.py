@@ -67,6 +67,11 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
         own = [int(row["own_interactions"]) for row in rows]
         assert own[0] == 0 and own[-1] == 2048 and own == sorted(own)
         assert all(-300 <= float(row["trainee_return"]) <= 6 for row in rows)  # Tiger Door: 100 steps of -2, tiger -100
+        # Training time leaves the evaluations out: it grows, and by less than the wall-clock
+        train = [float(row["train_wall_clock_s"]) for row in rows]
+        wall = [float(row["wall_clock_s"]) for row in rows]
+        assert train == sorted(train) and all(t < w for t, w in zip(train, wall, strict=True))
+        assert wall[-1] - train[-1] > wall[0] - train[0]  # every evaluation added its time
         result = json.loads((folder / "result.json").read_text())
         assert result["own_interactions"] == 2048 and result["final_trainee_episodes"] == 20
         assert result["progress"]["rows"] == len(rows)
@@ -303,7 +308,7 @@ def _fake_run(out, env, method, seed, final, rows, overrides=()):
         writer = csv.writer(file)
         writer.writerow(PROGRESS_COLUMNS)
         for interactions, value in rows:
-            writer.writerow([interactions, interactions, value, 0, 10, value, "nan", "nan", "nan", 1.0])
+            writer.writerow([interactions, interactions, value, 0, 10, value, "nan", "nan", "nan", 1.0, 1.0])
     result = {
         "final_trainee_return": final,
         "wall_clock_s": 1.0,

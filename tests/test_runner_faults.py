@@ -315,7 +315,7 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     assert "**1 run(s) are stale**" in table and "| RL (Compact), n_epochs=2 |" in table and "| 1/1 |" in table
     # A progress file that is not the one result.json records
     with open(copied / "progress.csv", "a") as file:
-        file.write("0,0,0,0,0,0,0,0,0,0\n")
+        file.write(",".join(["0"] * len(runner.PROGRESS_COLUMNS)) + "\n")
     with pytest.raises(SystemExit, match=r"progress\.csv is not the one result\.json records"):
         main(report)
 
