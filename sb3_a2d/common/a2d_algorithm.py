@@ -457,7 +457,6 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         """The rollout buffer and the imitation buffer D, on the keys some network reads. The rollout buffer keeps
         the trainee's features when the value fit reads them without training the extractor that produced them:
         the trainee does not move between the rollout and the value fit, so they are its features then."""
-        stores_features = not self.trainee_value_trains_extractor and self.trainee.share_features_extractor
         self.rollout_buffer = A2DRolloutBuffer(
             self.n_steps,
             stored_space,
@@ -466,7 +465,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             self.gae_lambda,
             self.gamma,
             self.n_envs,
-            trainee_features_dim=self.trainee.features_dim if stores_features else 0,
+            trainee_features_dim=self.trainee.features_dim if self._value_fit_reads_stored_features() else 0,
         )
         self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
 
@@ -746,11 +745,15 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             self.q_optimizer.step()
             self._q_losses.append(q_loss.item())
 
+    def _value_fit_reads_stored_features(self) -> bool:
+        """Whether V_psi's fit reads the features the rollout stored: when it leaves the extractor it shares with the
+        actor untrained (``trainee_value_trains_extractor=False``)."""
+        return not self.trainee_value_trains_extractor and self.trainee.share_features_extractor
+
     def _trainee_values(self, batch: A2DRolloutBufferSamples, trainee_obs: PyTorchObs) -> th.Tensor:
-        """V_psi(b) for the value fit, through the shared features extractor only if
-        ``trainee_value_trains_extractor``: otherwise from the features the rollout stored."""
+        """V_psi(b) for the value fit: from the features the rollout stored, or through the extractor."""
         trainee = self.trainee
-        if self.trainee_value_trains_extractor or not trainee.share_features_extractor:
+        if not self._value_fit_reads_stored_features():
             return trainee.predict_values(trainee_obs)
         return trainee.value_net(trainee.mlp_extractor.forward_critic(batch.trainee_features))
 

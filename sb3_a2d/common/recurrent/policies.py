@@ -47,16 +47,12 @@ def recurrent_values(
     episode_starts: th.Tensor,
     train_extractor: bool = True,
 ) -> th.Tensor:
-    """The values of a recurrent policy, as ``RecurrentActorCriticPolicy.predict_values`` (sb3-contrib, MIT)
-    computes them; with ``train_extractor=False`` a features extractor shared with the actor runs without gradient.
-    """
-    # BasePolicy's extract_features, as sb3-contrib's predict_values calls it: the value's own extractor if it has one
-    extractor = policy.vf_features_extractor
+    """``RecurrentActorCriticPolicy.predict_values``; with ``train_extractor=False`` and a features extractor shared
+    with the actor, the same computation (sb3-contrib, MIT) with that extractor run without gradient."""
     if train_extractor or not policy.share_features_extractor:
-        features = BasePolicy.extract_features(policy, obs, extractor)
-    else:
-        with th.no_grad():
-            features = BasePolicy.extract_features(policy, obs, extractor)
+        return policy.predict_values(obs, vf_states, episode_starts).flatten()  # type: ignore[arg-type]
+    with th.no_grad():
+        features = BasePolicy.extract_features(policy, obs, policy.features_extractor)
     states = (vf_states[0], vf_states[1])
     if policy.lstm_critic is not None:
         latent_vf, _ = policy._process_sequence(features, states, episode_starts, policy.lstm_critic)
