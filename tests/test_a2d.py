@@ -908,3 +908,37 @@ def test_policy_kwargs_shared_and_per_policy():
     ]
     with pytest.raises(ValueError, match="dotted path"):
         A2D("MultiInputPolicy", tiger_door(), policy_kwargs=dict(activation_fn="ReLU"), **COMPACT)
+
+
+@ALGOS
+def test_default_adam_is_fused_with_sb3s_eps(tmp_path, algo):
+    model = algo("MultiInputPolicy", tiger_door(), seed=0, **SMALL[algo])
+    optimizers = [model.expert.optimizer, model.trainee.optimizer, model.imitation_optimizer]
+    for optimizer in optimizers:
+        assert isinstance(optimizer, th.optim.Adam)
+        assert [(group["eps"], group["fused"]) for group in optimizer.param_groups] == [(1e-5, True)]
+    # The fused kernel changes rounding, not the update: a step of SB3's unfused Adam on the same gradients lands
+    # on the same parameters
+    unfused = algo(
+        "MultiInputPolicy", tiger_door(), seed=0, policy_kwargs=dict(optimizer_kwargs=dict(eps=1e-5)), **SMALL[algo]
+    )
+    assert not unfused.trainee.optimizer.param_groups[0]["fused"]
+    unfused.policy.load_state_dict(model.policy.state_dict())
+    generator = th.Generator().manual_seed(0)
+    for _ in range(3):
+        for fused_param, param in zip(model.trainee.parameters(), unfused.trainee.parameters()):
+            fused_param.grad = th.randn(param.shape, generator=generator)
+            param.grad = fused_param.grad.clone()
+        model.trainee.optimizer.step()
+        unfused.trainee.optimizer.step()
+    moved = [
+        (fused_param, param) for fused_param, param in zip(model.trainee.parameters(), unfused.trainee.parameters())
+    ]
+    assert all(th.allclose(fused_param, param, rtol=0, atol=1e-6) for fused_param, param in moved)
+    model.learn(model.n_steps)
+    model.save(tmp_path / "model.zip")
+    loaded = algo.load(tmp_path / "model.zip")
+    assert loaded.trainee.optimizer.param_groups[0]["fused"] and loaded.imitation_optimizer.param_groups[0]["fused"]
+    # Other optimizers are left as given
+    sgd = algo("MultiInputPolicy", tiger_door(), policy_kwargs=dict(optimizer_class=th.optim.SGD), **SMALL[algo])
+    assert isinstance(sgd.trainee.optimizer, th.optim.SGD) and not sgd.trainee.optimizer.defaults["fused"]

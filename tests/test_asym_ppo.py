@@ -2,9 +2,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from stable_baselines3.common import policies as sb3_policies
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.policies import BaseModel
 
 import a2d_envs  # noqa: F401
 from sb3_a2d import A2D, AsymmetricActorCriticPolicy, AsymmetricKeys, AsymmetricPPO
@@ -40,6 +42,32 @@ def test_each_part_reads_only_its_keys():
     # The features extractors hold exactly their own keys
     assert list(model.policy.pi_features_extractor.extractors) == ["image"]
     assert list(model.policy.vf_features_extractor.extractors) == ["state"]
+
+
+def test_each_part_preprocesses_only_its_keys(monkeypatch):
+    model = AsymmetricPPO("MultiInputPolicy", tiger_door(), n_steps=64, seed=0)
+    policy = model.policy
+    tensor, _ = policy.obs_to_tensor(model.env.reset())
+    actions = th.zeros(1)
+    with th.no_grad():
+        # The same numbers as SB3's ActorCriticPolicy, which preprocesses every key before each extractor
+        pi_features, vf_features = policy.extract_features(tensor)
+        assert th.equal(pi_features, BaseModel.extract_features(policy, tensor, policy.pi_features_extractor))
+        assert th.equal(vf_features, BaseModel.extract_features(policy, tensor, policy.vf_features_extractor))
+        assert th.equal(policy.extract_features(tensor, policy.vf_features_extractor), vf_features)
+        # Each part reads (and converts) its own keys only: the value needs no image, the actor no state
+        seen = []
+        original = sb3_policies.preprocess_obs
+
+        def recording(obs, space, normalize_images=True):
+            seen.append(sorted(obs))
+            return original(obs, space, normalize_images)
+
+        monkeypatch.setattr("sb3_a2d.common.asymmetric.policies.preprocess_obs", recording)
+        policy.predict_values({"state": tensor["state"]})
+        policy.get_distribution({"image": tensor["image"]})
+        policy.evaluate_actions(tensor, actions)
+        assert seen == [["state"], ["image"], ["image"], ["state"]]
 
 
 def test_learns_like_ppo():

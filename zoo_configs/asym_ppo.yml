@@ -5,7 +5,8 @@
 # two keys. Each part has its own features extractor (the small CNN for the image, flattening for the state).
 # The settings are ppo.yml's (gamma 0.995, lambda 0.9, 2048 interactions per iteration as 8 envs x 256 steps,
 # minibatches of 256, a learning rate decayed linearly from 3e-4), so that RL (Asym) differs from RL (Image) in its
-# value function alone; they are not tuned for it (ppo.yml says why they differ from A2D's).
+# value function alone; they are not tuned for it (ppo.yml says why they differ from A2D's, and why its Adam is
+# fused).
 
 a2d_envs/TigerDoor-v0: &gridworld
   n_timesteps: !!float 2e5
@@ -21,7 +22,7 @@ a2d_envs/TigerDoor-v0: &gridworld
   gamma: 0.995
   gae_lambda: 0.9
   ent_coef: 0.01
-  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', critic_features_extractor_class='stable_baselines3.common.torch_layers.CombinedExtractor', critic_features_extractor_kwargs={})"
+  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', critic_features_extractor_class='stable_baselines3.common.torch_layers.CombinedExtractor', critic_features_extractor_kwargs={}, optimizer_kwargs=dict(eps=1e-5, fused=True))"
 
 a2d_envs/FrozenLake-v0:
   <<: *gridworld
@@ -40,7 +41,7 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
   <<: *gridworld
   n_timesteps: !!float 1e5
   n_steps: 128
-  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4), critic_features_extractor_class='stable_baselines3.common.torch_layers.CombinedExtractor', critic_features_extractor_kwargs={})"
+  policy_kwargs: "dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4), critic_features_extractor_class='stable_baselines3.common.torch_layers.CombinedExtractor', critic_features_extractor_kwargs={}, optimizer_kwargs=dict(eps=1e-5, fused=True))"
 
 a2d_envs/OccludedPedestrian-v0:
   <<: *driving

@@ -8,6 +8,10 @@
 # rate, RL (MDP) left the MDP optimum again after reaching it, and AIL and Pre-Enc take their expert from RL (MDP)
 # (the gridworld results page shows the runs).
 #
+# optimizer_kwargs: SB3's Adam (eps 1e-5) with its fused kernel, which is A2D's default Adam
+# (sb3_a2d.common.asymmetric.policies.default_adam_kwargs): the methods compared with A2D get the same speed
+# treatment; it changes rounding, not the update.
+#
 # SB3's PPO does not resolve class names given as strings: get_class_by_name (rl-zoo's own helper, available where
 # rl-zoo evaluates policy_kwargs strings) imports the features extractor class.
 
@@ -23,7 +27,7 @@ a2d_envs/TigerDoor-v0: &gridworld
   gamma: 0.995
   gae_lambda: 0.9
   ent_coef: 0.01
-  policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
+  policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), optimizer_kwargs=dict(eps=1e-5, fused=True))"
 
 a2d_envs/FrozenLake-v0:
   <<: *gridworld
@@ -49,7 +53,7 @@ a2d_envs/OccludedPedestrianDiscrete-v0: &driving
   n_steps: 128
   batch_size: 64
   learning_rate: !!float 3e-4
-  policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4))"
+  policy_kwargs: "dict(features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4), optimizer_kwargs=dict(eps=1e-5, fused=True))"
 
 a2d_envs/OccludedPedestrian-v0:
   <<: *driving

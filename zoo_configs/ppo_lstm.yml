@@ -1,6 +1,7 @@
 # sb3-contrib's RecurrentPPO (rl-zoo's `ppo_lstm`) on the trainee's view alone: the baseline that a recurrent A2D
 # trainee must beat, with the same LSTM, discount and rollout shape as recurrent_a2d.yml's entries. Envs that are
 # not here take rl-zoo's own hyperparams/ppo_lstm.yml.
+# Adam is fused, as recurrent A2D's is by default (ppo.yml says why).
 
 a2d_envs/TigerDoorMemory-v0:
   n_timesteps: !!float 2e5
@@ -13,7 +14,7 @@ a2d_envs/TigerDoorMemory-v0:
   gamma: 0.995
   gae_lambda: 0.9
   ent_coef: 0.01
-  policy_kwargs: "dict(lstm_hidden_size=64)"
+  policy_kwargs: "dict(lstm_hidden_size=64, optimizer_kwargs=dict(eps=1e-5, fused=True))"
 
 a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   n_timesteps: !!float 2e5
@@ -26,7 +27,7 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   gamma: 0.995
   gae_lambda: 0.9
   ent_coef: 0.01
-  policy_kwargs: "dict(lstm_hidden_size=64, features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4))"
+  policy_kwargs: "dict(lstm_hidden_size=64, features_extractor_class=get_class_by_name('sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'), features_extractor_kwargs=dict(patch_size=4), optimizer_kwargs=dict(eps=1e-5, fused=True))"
 
 a2d_envs/MiniGrid-MemoryS7-View3-v0:
   n_timesteps: !!float 3e5

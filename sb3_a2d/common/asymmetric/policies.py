@@ -29,6 +29,18 @@ def import_class(path_or_class: str | type) -> type:
     return getattr(importlib.import_module(module_name), class_name)
 
 
+def default_adam_kwargs() -> dict[str, Any]:
+    """The keyword arguments of the expert's and the trainee's Adam when ``optimizer_kwargs`` is not given.
+
+    SB3's ``ActorCriticPolicy`` sets ``eps=1e-5`` in that case; A2D also asks for the fused kernel, which updates
+    every parameter in one call instead of looping over them in Python. A2D takes several optimizer steps per
+    rollout step (the value functions' fits and the projection), most of them on small networks where that loop
+    is a large share of the step. Pass ``optimizer_kwargs`` (for instance ``dict(eps=1e-5)``) to use SB3's
+    defaults instead.
+    """
+    return dict(eps=1e-5, fused=True)
+
+
 def actor_parameters(policy: ActorCriticPolicy) -> list[nn.Parameter]:
     """The parameters of an ``ActorCriticPolicy`` that shape its action distribution (value head excluded).
 
@@ -221,6 +233,8 @@ class A2DPolicy(BasePolicy):
         for name in ("features_extractor_class", "activation_fn", "optimizer_class"):
             if name in kwargs:
                 kwargs[name] = import_class(kwargs[name])
+        if kwargs.get("optimizer_kwargs") is None and kwargs.get("optimizer_class", th.optim.Adam) is th.optim.Adam:
+            kwargs["optimizer_kwargs"] = default_adam_kwargs()
         policy_class = import_class(policy_class)
         return policy_class(sub_space(self.observation_space, keys), self.action_space, lr_schedule, **kwargs)
 
@@ -339,6 +353,35 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
             self.vf_features_extractor.features_dim, self.net_arch, self.activation_fn, device=self.device
         )
         self.mlp_extractor.value_net = critic.value_net
+
+    def _features(self, obs: PyTorchObs, part: str) -> th.Tensor:
+        """Features of the actor (``part="actor"``) or the value function (``"critic"``), from their keys alone.
+
+        SB3's ``extract_features`` preprocesses every key of the observation before each extractor, so each part
+        would also convert the other's images, which it never reads.
+        """
+        extractor = self.pi_features_extractor if part == "actor" else self.vf_features_extractor
+        space = self.keys.space(self.observation_space, part)
+        return extractor(preprocess_obs(self.keys.select(obs, part), space, self.normalize_images))  # type: ignore[arg-type]
+
+    def extract_features(  # type: ignore[override]
+        self, obs: PyTorchObs, features_extractor: BaseFeaturesExtractor | None = None
+    ) -> th.Tensor | tuple[th.Tensor, th.Tensor]:
+        """The actor's and the value function's features (``ActorCriticPolicy.extract_features``, each part on its
+        own keys); with ``features_extractor`` given, that extractor's features."""
+        if features_extractor is None:
+            return self._features(obs, "actor"), self._features(obs, "critic")
+        return self._features(obs, "critic" if features_extractor is self.vf_features_extractor else "actor")
+
+    # get_distribution and predict_values as in SB3's ActorCriticPolicy (MIT), through _features
+
+    def get_distribution(self, obs: PyTorchObs) -> Distribution:
+        """The actor's action distribution; it reads only the actor's keys."""
+        return self._get_action_dist_from_latent(self.mlp_extractor.forward_actor(self._features(obs, "actor")))
+
+    def predict_values(self, obs: PyTorchObs) -> th.Tensor:
+        """The value function's estimates; it reads only the value function's keys."""
+        return self.value_net(self.mlp_extractor.forward_critic(self._features(obs, "critic")))
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
