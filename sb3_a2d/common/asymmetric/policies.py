@@ -361,6 +361,7 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         would also convert the other's images, which it never reads.
         """
         extractor = self.pi_features_extractor if part == "actor" else self.vf_features_extractor
+        assert isinstance(self.observation_space, spaces.Dict)  # the constructor's keys check made sure of it
         space = self.keys.space(self.observation_space, part)
         return extractor(preprocess_obs(self.keys.select(obs, part), space, self.normalize_images))  # type: ignore[arg-type]
 
@@ -371,7 +372,11 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         own keys); with ``features_extractor`` given, that extractor's features."""
         if features_extractor is None:
             return self._features(obs, "actor"), self._features(obs, "critic")
-        return self._features(obs, "critic" if features_extractor is self.vf_features_extractor else "actor")
+        if features_extractor is self.pi_features_extractor:
+            return self._features(obs, "actor")
+        if features_extractor is self.vf_features_extractor:
+            return self._features(obs, "critic")
+        return super().extract_features(obs, features_extractor)
 
     # get_distribution and predict_values as in SB3's ActorCriticPolicy (MIT), through _features
 
