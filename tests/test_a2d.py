@@ -443,7 +443,9 @@ def test_beta_schedule():
 
 
 def test_beta_logged_per_iteration():
-    model = A2D("MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=0.5, seed=0, **COMPACT)
+    model = A2D(
+        "MultiInputPolicy", tiger_door(), beta=1.0, beta_decay=0.5, expert_divergence_coef=1.0, seed=0, **COMPACT
+    )
     model.learn(2 * 64)
     assert model.beta == 0.25
     logged = model.logger.name_to_value

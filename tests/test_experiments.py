@@ -290,7 +290,8 @@ def test_jsonable():
     kwargs = load_hyperparameters("ppo", "a2d_envs/TigerDoor-v0")
     assert jsonable(kwargs)["learning_rate"] == "SimpleLinearSchedule(initial_value=0.0003)"
     assert jsonable(kwargs)["policy_kwargs"] == {
-        "features_extractor_class": "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
+        "features_extractor_class": "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor",
+        "optimizer_kwargs": {"eps": 1e-5, "fused": True},
     }
     assert jsonable({"a": (np.float32(0.5), np.arange(2)), "b": CombinedExtractor, "c": object()}) == {
         "a": [0.5, [0, 1]],

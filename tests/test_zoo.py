@@ -171,7 +171,8 @@ def test_every_yaml_entry_builds(algo, env_id):
         if algo in ("a2d", "recurrent_a2d"):
             assert list(model.trainee.observation_space.spaces) == [trainee_key]
             assert sorted(model.expert.observation_space.spaces) == sorted(["state", trainee_key])
-            assert type(model) is (A2D if algo == "a2d" else RecurrentA2D) and model.expert_divergence_coef == 1.0
+            # The paper's update: no divergence term
+            assert type(model) is (A2D if algo == "a2d" else RecurrentA2D) and model.expert_divergence_coef == 0.0
         elif algo == "asym_ppo":
             assert model.actor_keys == (trainee_key,) and model.critic_keys == ("state",)
         else:
@@ -198,7 +199,8 @@ def test_every_yaml_entry_builds(algo, env_id):
         assert list(model.expert.observation_space.spaces) == ["state"]
         assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
         assert not model.use_q  # with the divergence term Tiger Door 1 needs no Q function
-        assert model.expert_divergence_coef == 1.0  # keeps the expert where the trainee can follow it
+        # Keeps the expert where the trainee can follow it: A2DTRPO's default, the driving entries' own setting
+        assert model.expert_divergence_coef == 1.0
         # TRPO, the paper's update, for the gridworlds (a2d_trpo.yml); PPO for driving (a2d.yml)
         assert type(model) is (A2D if "OccludedPedestrian" in env_id else A2DTRPO)
     elif algo == "asym_ppo":

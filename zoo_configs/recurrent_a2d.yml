@@ -27,7 +27,7 @@ a2d_envs/TigerDoorMemory-v0:
 # The occluded pedestrian with a glimpse (highway-env; `pip install -e ".[driving]"`): the child shows itself for a
 # moment, hides, then runs out, and a driver that remembers the glimpse can stop in time. The expert reads the
 # privileged `state`, the trainee the 48x48 `image` through the small CNN (4-px patches, the child's size) into
-# its LSTM; the other settings are the driving entries' (a2d.yml).
+# its LSTM; the other settings are the driving entries' (a2d.yml), the divergence term's weight included.
 a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   n_timesteps: !!float 2e5
   policy: MultiInputLstmPolicy
@@ -39,6 +39,7 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   ent_coef: 0.01
   n_envs: 8
   n_steps: 128
+  expert_divergence_coef: 1.0
   policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64, features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4)))"
 
 # MiniGrid's Memory (S7) with a 3x3 view: the object to match is seen at the start and must be remembered down the

@@ -47,6 +47,12 @@ class A2D(A2DAlgorithm):
     :param vf_coef: Value function coefficient in the expert's loss
     :param target_kl: Stop the expert's epochs early when the approximate KL between the expert before and after
         the update exceeds 1.5 x this (as SB3's PPO); None: no early stop
+    :param expert_divergence_coef: Weight of the divergence term in the expert's loss (see
+        :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`); 0, the paper's update, by default. The trainee
+        follows the expert one projection behind, so near convergence the term pulls a sharpening expert back to
+        a more random trainee, and the pair stays more random than the task needs; PPO's step already shrinks
+        with the signal. Set it > 0 where an expert could learn behaviour that the trainee cannot copy and no
+        signal stops it in time (the driving scenario's zoo entry does)
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
@@ -94,7 +100,7 @@ class A2D(A2DAlgorithm):
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
         max_importance_weight: float | None = 10.0,
-        expert_divergence_coef: float = 1.0,
+        expert_divergence_coef: float = 0.0,
         ent_coef: float | str | Schedule = 0.0,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,

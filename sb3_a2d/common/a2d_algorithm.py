@@ -238,7 +238,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
         max_importance_weight: float | None = 10.0,
-        expert_divergence_coef: float = 1.0,
+        expert_divergence_coef: float = 0.0,
         ent_coef: float | str | Schedule = 0.0,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
