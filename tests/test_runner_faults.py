@@ -277,6 +277,10 @@ def test_result_records_provenance_and_resolved_hyperparameters(finished_run):
     assert result["hyperparams"]["learning_rate"] == "SimpleLinearSchedule(initial_value=0.0003)"
     assert result["env_settings"]["n_envs"] == 8
     assert result["env_settings"]["env_kwargs"] == {"observation_keys": ["compact"]}
+    # And the constructor's defaults of every other argument (PPO's clip range, say), so that a changed default
+    # shows as a changed setting
+    assert result["defaults"]["clip_range"] == 0.2 and result["defaults"]["vf_coef"] == 0.5
+    assert "n_epochs" not in result["defaults"] and not set(result["defaults"]) & set(result["hyperparams"])
 
 
 def test_provenance_outside_a_checkout(monkeypatch):
@@ -304,11 +308,25 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     report = ["report", "--suite", "gridworld", "--results", str(results), "--out", str(tmp_path / "report")]
     main(report)  # today's entries: not stale
     result = json.loads((copied / "result.json").read_text())
+    today = {key: result["hyperparams"][key] for key in ("gamma", "batch_size")}
     result["hyperparams"]["gamma"] = 0.5
     result["hyperparams"]["batch_size"] = 7
     (copied / "result.json").write_text(json.dumps(result))
     with pytest.raises(SystemExit, match=f"{copied}: batch_size, gamma\n.*--allow-stale"):
         main(report)
+    # A default that changed since the run is a changed setting too; a run that recorded no defaults (made before
+    # they were recorded) is compared on its entry alone
+    result["hyperparams"].update(today)
+    result["defaults"]["clip_range"] = 0.1
+    (copied / "result.json").write_text(json.dumps(result))
+    with pytest.raises(SystemExit, match=f"{copied}: clip_range\n"):
+        main(report)
+    del result["defaults"]
+    (copied / "result.json").write_text(json.dumps(result))
+    main(report)
+    result["hyperparams"]["gamma"] = 0.5
+    result["hyperparams"]["batch_size"] = 7
+    (copied / "result.json").write_text(json.dumps(result))
     files = main([*report, "--allow-stale"])
     table = (tmp_path / "report" / "gridworld.md").read_text()
     assert tmp_path / "report" / "gridworld.md" in files

@@ -63,8 +63,10 @@ def staleness(run: dict[str, Any], family: Family, today: dict[tuple, Any]) -> l
     overrides = _recorded_overrides(run)
     key = (run["env"], method, repr(overrides))
     if key not in today:
-        today[key] = comparable(resolve(family.name, run["env"], method, overrides).record())
-    return differing_hyperparams(comparable(result), today[key])
+        today[key] = resolve(family.name, run["env"], method, overrides).record()
+    # Constructor defaults are compared where the run recorded them
+    with_defaults = "defaults" in result
+    return differing_hyperparams(comparable(result, with_defaults), comparable(today[key], with_defaults))
 
 
 def check_stale(runs: list[dict[str, Any]], family: Family, allow_stale: bool) -> int:

@@ -216,11 +216,16 @@ class Resolved:
     hyperparams: dict[str, Any]
 
     def record(self) -> dict[str, Any]:
-        """What ``result.json`` records of them, JSON-safe: ``algo``, ``hyperparams`` and ``env_settings``."""
+        """What ``result.json`` records of them, JSON-safe: ``algo``, ``hyperparams`` (the entry's),
+        ``defaults`` (the constructor's defaults of every other argument, so that a changed default shows as a
+        changed setting) and ``env_settings``."""
         config = self.config
         return {
             "algo": self.algo,
             "hyperparams": jsonable(self.hyperparams),
+            "defaults": jsonable(
+                {key: value for key, value in constructor_defaults(self.algo).items() if key not in self.hyperparams}
+            ),
             "env_settings": jsonable(
                 {
                     "n_envs": config.n_envs,
@@ -281,12 +286,19 @@ def current_names(algo: str | None, hyperparams: dict[str, Any]) -> tuple[str | 
     return "a2d_trpo", {_RENAMED_FOR_TRPO.get(key, key): value for key, value in hyperparams.items()}
 
 
-def comparable(record: dict[str, Any]) -> dict[str, Any]:
+def comparable(record: dict[str, Any], with_defaults: bool = True) -> dict[str, Any]:
     """A result's recorded hyperparameters as one flat dict (env settings as ``env.<key>``), for comparisons;
-    names that have changed since it was recorded are today's (:func:`current_names`)."""
+    names that have changed since it was recorded are today's (:func:`current_names`).
+
+    :param record: What :meth:`Resolved.record` gave (a ``result.json``)
+    :param with_defaults: Whether to include the constructor's defaults it recorded (results made before they were
+        recorded have none: compare them without)
+    """
     algo, hyperparams = current_names(record.get("algo"), record.get("hyperparams", {}))
+    defaults = record.get("defaults", {}) if with_defaults else {}
     return {
         "algo": algo,
+        **{key: value for key, value in defaults.items() if key not in hyperparams},
         **hyperparams,
         **{f"env.{key}": value for key, value in record.get("env_settings", {}).items()},
     }
@@ -299,7 +311,10 @@ def differing_hyperparams(recorded: dict[str, Any], today: dict[str, Any]) -> li
 
 @functools.lru_cache(maxsize=256)
 def _fingerprint(suite: str, env: str, seed: int, settings: str) -> str:
+    # The entry's hyperparameters, not the constructor's defaults (RL (MDP) is SB3's PPO, whose defaults are its
+    # pinned version's), so that experts saved before defaults were recorded stay usable
     record = resolve(suite, env, "rl_mdp").record()
+    record.pop("defaults")
     text = json.dumps(
         {"suite": suite, "env": env, "seed": seed, "settings": json.loads(settings), **record}, sort_keys=True
     )
@@ -864,6 +879,27 @@ def parse_overrides(pairs: Sequence[str]) -> tuple[tuple[str, Any], ...]:
             raise SystemExit(f"--set expects key=value (e.g. --set gae_lambda=0.5), got {pair!r}")
         overrides.append((key, yaml.safe_load(value)))
     return tuple(overrides)
+
+
+def constructor_defaults(algo_name: str) -> dict[str, Any]:
+    """The default of every keyword argument of rl-zoo's algorithm ``algo_name`` (following ``**kwargs`` up its
+    base classes, as :func:`constructor_arguments` does; a subclass's default wins)."""
+    import rl_zoo3
+
+    from sb3_a2d.zoo import register_zoo_algorithms
+
+    register_zoo_algorithms()
+    defaults: dict[str, Any] = {}
+    for cls in rl_zoo3.ALGOS[algo_name].__mro__:
+        if "__init__" not in vars(cls):
+            continue
+        parameters = inspect.signature(cls.__init__).parameters.values()
+        for parameter in parameters:
+            if parameter.default is not parameter.empty and parameter.name not in defaults:
+                defaults[parameter.name] = parameter.default
+        if not any(parameter.kind is parameter.VAR_KEYWORD for parameter in parameters):
+            break
+    return defaults
 
 
 def constructor_arguments(algo: type) -> set[str]:
