@@ -881,39 +881,38 @@ def parse_overrides(pairs: Sequence[str]) -> tuple[tuple[str, Any], ...]:
     return tuple(overrides)
 
 
+def constructor_parameters(algo: type) -> list[inspect.Parameter]:
+    """The keyword parameters of ``algo(...)``, following ``**kwargs`` up its base classes (a subclass's first)."""
+    found: list[inspect.Parameter] = []
+    for cls in algo.__mro__:
+        if "__init__" not in vars(cls):
+            continue
+        parameters = list(inspect.signature(cls.__init__).parameters.values())
+        keyword = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+        found += [parameter for parameter in parameters if parameter.kind in keyword and parameter.name != "self"]
+        if not any(parameter.kind is parameter.VAR_KEYWORD for parameter in parameters):
+            break
+    return found
+
+
+def constructor_arguments(algo: type) -> set[str]:
+    """The keyword arguments ``algo(...)`` accepts, following ``**kwargs`` up its base classes."""
+    return {parameter.name for parameter in constructor_parameters(algo)}
+
+
 def constructor_defaults(algo_name: str) -> dict[str, Any]:
-    """The default of every keyword argument of rl-zoo's algorithm ``algo_name`` (following ``**kwargs`` up its
-    base classes, as :func:`constructor_arguments` does; a subclass's default wins)."""
+    """The default of every keyword argument of rl-zoo's algorithm ``algo_name`` that has one (a subclass's
+    default wins over its base class's)."""
     import rl_zoo3
 
     from sb3_a2d.zoo import register_zoo_algorithms
 
     register_zoo_algorithms()
     defaults: dict[str, Any] = {}
-    for cls in rl_zoo3.ALGOS[algo_name].__mro__:
-        if "__init__" not in vars(cls):
-            continue
-        parameters = inspect.signature(cls.__init__).parameters.values()
-        for parameter in parameters:
-            if parameter.default is not parameter.empty and parameter.name not in defaults:
-                defaults[parameter.name] = parameter.default
-        if not any(parameter.kind is parameter.VAR_KEYWORD for parameter in parameters):
-            break
+    for parameter in constructor_parameters(rl_zoo3.ALGOS[algo_name]):
+        if parameter.default is not parameter.empty:
+            defaults.setdefault(parameter.name, parameter.default)
     return defaults
-
-
-def constructor_arguments(algo: type) -> set[str]:
-    """The keyword arguments ``algo(...)`` accepts, following ``**kwargs`` up its base classes."""
-    names: set[str] = set()
-    for cls in algo.__mro__:
-        if "__init__" not in vars(cls):
-            continue
-        parameters = inspect.signature(cls.__init__).parameters.values()
-        names |= {parameter.name for parameter in parameters if parameter.kind is parameter.POSITIONAL_OR_KEYWORD}
-        names |= {parameter.name for parameter in parameters if parameter.kind is parameter.KEYWORD_ONLY}
-        if not any(parameter.kind is parameter.VAR_KEYWORD for parameter in parameters):
-            break
-    return names - {"self"}
 
 
 def check_overrides(
