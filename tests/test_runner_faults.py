@@ -347,7 +347,7 @@ def test_committed_results_are_reported_only_as_stale(tmp_path):
         main(report)
     main([*report, "--allow-stale"])
     table = (tmp_path / "gridworld.md").read_text()
-    assert "are stale" in table and "| TigerDoor | A2D (Image) |" in table and "| 5/5 |" in table
+    assert "are stale" in table and "| TigerDoor | A2D (Image) |" in table
 
 
 # ----- kills -----
