@@ -926,6 +926,7 @@ def test_default_adam_is_fused_with_sb3s_eps(tmp_path, algo):
     )
     assert not unfused.trainee.optimizer.param_groups[0]["fused"]
     unfused.policy.load_state_dict(model.policy.state_dict())
+    before = [param.detach().clone() for param in model.trainee.parameters()]
     generator = th.Generator().manual_seed(0)
     for _ in range(3):
         for fused_param, param in zip(model.trainee.parameters(), unfused.trainee.parameters()):
@@ -937,6 +938,7 @@ def test_default_adam_is_fused_with_sb3s_eps(tmp_path, algo):
         (fused_param, param) for fused_param, param in zip(model.trainee.parameters(), unfused.trainee.parameters())
     ]
     assert all(th.allclose(fused_param, param, rtol=0, atol=1e-6) for fused_param, param in moved)
+    assert all(not th.allclose(fused_param, start) for (fused_param, _), start in zip(moved, before))  # they moved
     model.learn(model.n_steps)
     model.save(tmp_path / "model.zip")
     loaded = algo.load(tmp_path / "model.zip")
