@@ -321,6 +321,8 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         keys.check(observation_space, fix="Set actor_keys and critic_keys to keys of the env's observation.")
         # Read by _build, which the parent's __init__ calls (plain attributes may be set before nn.Module.__init__)
         self.keys = keys
+        #: Each part's sub-Dict of the observation space, which its features extractor reads
+        self.part_spaces = {part: keys.space(observation_space, part) for part in ("actor", "critic")}
         if "features_extractor_class" in kwargs:
             kwargs["features_extractor_class"] = import_class(kwargs["features_extractor_class"])
         self.critic_features_extractor_class = import_class(
@@ -331,17 +333,13 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
 
     def make_features_extractor(self) -> BaseFeaturesExtractor:
         """The actor's features extractor, on the actor's keys (the parent builds its extractors with this)."""
-        return self.features_extractor_class(
-            self.keys.space(self.observation_space, "actor"),  # type: ignore[arg-type]
-            **self.features_extractor_kwargs,
-        )
+        return self.features_extractor_class(self.part_spaces["actor"], **self.features_extractor_kwargs)
 
     def _build(self, lr_schedule: Schedule) -> None:
         # The parent made the value function's extractor with make_features_extractor too: rebuild it on its own keys
         critic_kwargs = self.critic_features_extractor_kwargs
         self.vf_features_extractor = self.critic_features_extractor_class(
-            self.keys.space(self.observation_space, "critic"),  # type: ignore[arg-type]
-            **(self.features_extractor_kwargs if critic_kwargs is None else critic_kwargs),
+            self.part_spaces["critic"], **(self.features_extractor_kwargs if critic_kwargs is None else critic_kwargs)
         )
         super()._build(lr_schedule)
 
@@ -361,9 +359,8 @@ class AsymmetricActorCriticPolicy(MultiInputActorCriticPolicy):
         would also convert the other's images, which it never reads.
         """
         extractor = self.pi_features_extractor if part == "actor" else self.vf_features_extractor
-        assert isinstance(self.observation_space, spaces.Dict)  # the constructor's keys check made sure of it
-        space = self.keys.space(self.observation_space, part)
-        return extractor(preprocess_obs(self.keys.select(obs, part), space, self.normalize_images))  # type: ignore[arg-type]
+        observation = self.keys.select(obs, part)  # type: ignore[arg-type]
+        return extractor(preprocess_obs(observation, self.part_spaces[part], self.normalize_images))
 
     def extract_features(  # type: ignore[override]
         self, obs: PyTorchObs, features_extractor: BaseFeaturesExtractor | None = None
