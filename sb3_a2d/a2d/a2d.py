@@ -48,11 +48,13 @@ class A2D(A2DAlgorithm):
     :param target_kl: Stop the expert's epochs early when the approximate KL between the expert before and after
         the update exceeds 1.5 x this (as SB3's PPO); None: no early stop
     :param expert_divergence_coef: Weight of the divergence term in the expert's loss (see
-        :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`); 0, the paper's update, by default. The trainee
-        follows the expert one projection behind, so near convergence the term pulls a sharpening expert back to
-        a more random trainee, and the pair stays more random than the task needs; PPO's step already shrinks
-        with the signal. Set it > 0 where an expert could learn behaviour that the trainee cannot copy and no
-        signal stops it in time (the driving scenario's zoo entry does)
+        :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`); ``"auto"`` by default, adapted so that F stays near
+        ``target_divergence``. No fixed weight suits every env: the term keeps an expert that learns what the
+        trainee cannot see (where a lava gap is, which way the agent faces) where the trainee can follow it, but
+        where the trainee can follow anyway it acts as a second trust region around the trainee, which lags the
+        expert by one projection, and keeps a sharpening pair more random than the task needs. 0 is the paper's
+        update
+    :param target_divergence: The F, in nats, that ``expert_divergence_coef="auto"`` keeps the pair near
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
@@ -100,7 +102,8 @@ class A2D(A2DAlgorithm):
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
         max_importance_weight: float | None = 10.0,
-        expert_divergence_coef: float = 0.0,
+        expert_divergence_coef: float | str = "auto",
+        target_divergence: float = 0.05,
         ent_coef: float | str | Schedule = 0.0,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
@@ -143,6 +146,7 @@ class A2D(A2DAlgorithm):
             relative_advantage_std_floor=relative_advantage_std_floor,
             max_importance_weight=max_importance_weight,
             expert_divergence_coef=expert_divergence_coef,
+            target_divergence=target_divergence,
             ent_coef=ent_coef,
             vf_coef=vf_coef,
             max_grad_norm=max_grad_norm,
@@ -193,7 +197,7 @@ class A2D(A2DAlgorithm):
 
     def update_expert(self) -> None:
         """``n_epochs`` passes of PPO minibatch steps on the expert (surrogate, value loss, entropy bonus and, with
-        ``expert_divergence_coef`` > 0, the divergence F), each followed by a step of the trainee's critics; stops
+        a divergence weight > 0, the divergence F), each followed by a step of the trainee's critics; stops
         early on ``target_kl``."""
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         ent_coef = self._current_ent_coef()
@@ -208,9 +212,9 @@ class A2D(A2DAlgorithm):
                 policy_loss, ratio = self.expert_policy_loss(batch, log_prob)
                 value_loss = F.mse_loss(batch.returns, values.flatten())
                 entropy_loss = -th.mean(entropy) if entropy is not None else th.mean(log_prob)
-                if self.expert_divergence_coef > 0:
+                if self.divergence_coef > 0:
                     divergence = self.divergence_on_rollout(batch, distribution)
-                    policy_loss = policy_loss + self.expert_divergence_coef * divergence
+                    policy_loss = policy_loss + self.divergence_coef * divergence
                     divergences.append(divergence.item())
                 with th.no_grad():
                     log_ratio = log_prob - batch.expert_log_prob

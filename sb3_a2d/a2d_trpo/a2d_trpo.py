@@ -24,11 +24,11 @@ SelfA2DTRPO = TypeVar("SelfA2DTRPO", bound="A2DTRPO")
 class ExpertObjective(NamedTuple):
     """The objective the TRPO step maximises, and its parts, for one set of the expert's parameters."""
 
-    #: -(expert_policy_loss) + ent_coef * entropy - expert_divergence_coef * divergence
+    #: -(expert_policy_loss) + ent_coef * entropy - divergence_coef * divergence
     objective: th.Tensor
     #: The expert's mean entropy on the rollout
     entropy: th.Tensor
-    #: F on the rollout (None when ``expert_divergence_coef`` is 0: it is not computed then)
+    #: F on the rollout (None when the divergence weight is 0: it is not computed then)
     divergence: th.Tensor | None
 
 
@@ -52,7 +52,7 @@ class A2DTRPO(A2DAlgorithm):
     :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
     :param batch_size: Minibatch size of the value functions' updates
     :param target_kl: The trust region: the largest KL between the expert before and after the step. With
-        ``expert_divergence_coef`` > 0 the step is also no longer than the one that maximises the objective's
+        a divergence weight > 0 the step is also no longer than the one that maximises the objective's
         quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust region's edge
         would lose more divergence than it gains, and the line search could reject every shortening of it
     :param n_critic_updates: Number of epochs of the value functions' updates per iteration
@@ -63,7 +63,10 @@ class A2DTRPO(A2DAlgorithm):
     :param expert_divergence_coef: Weight of the divergence term in the expert's objective (see
         :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`); 1.0 by default, unlike :class:`~sb3_a2d.A2D`'s 0: a
         TRPO step has the trust region's size however weak the signal, and can carry the expert in one iteration
-        to behaviour that the trainee cannot copy; the term also bounds the step (see ``target_kl``)
+        to behaviour that the trainee cannot copy; the term also bounds the step (see ``target_kl``). ``"auto"``
+        adapts it as for :class:`~sb3_a2d.A2D`
+    :param target_divergence: The F, in nats, that ``expert_divergence_coef="auto"`` keeps the pair near (unused
+        with a fixed weight)
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
@@ -120,7 +123,8 @@ class A2DTRPO(A2DAlgorithm):
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
         max_importance_weight: float | None = 10.0,
-        expert_divergence_coef: float = 1.0,
+        expert_divergence_coef: float | str = 1.0,
+        target_divergence: float = 0.05,
         ent_coef: float | str | Schedule = 0.0,
         max_grad_norm: float = 0.5,
         q_learning_rate: float = 3e-4,
@@ -161,6 +165,7 @@ class A2DTRPO(A2DAlgorithm):
             relative_advantage_std_floor=relative_advantage_std_floor,
             max_importance_weight=max_importance_weight,
             expert_divergence_coef=expert_divergence_coef,
+            target_divergence=target_divergence,
             ent_coef=ent_coef,
             vf_coef=0.0,  # the value functions are fitted on their own
             max_grad_norm=max_grad_norm,
@@ -202,7 +207,7 @@ class A2DTRPO(A2DAlgorithm):
     ) -> ExpertObjective:
         """What the TRPO step maximises, for the expert's distribution on the rollout under some parameters (those
         of the gradient, and each candidate of the line search): the surrogate, the entropy bonus and, with
-        ``expert_divergence_coef`` > 0, minus the weighted divergence F.
+        a divergence weight > 0, minus the weighted divergence F.
 
         :param batch: The whole rollout
         :param actions: Its actions, as the distribution takes them
@@ -215,9 +220,9 @@ class A2DTRPO(A2DAlgorithm):
         entropy = entropies.mean()
         objective = -policy_loss + ent_coef * entropy
         divergence = None
-        if self.expert_divergence_coef > 0:
+        if self.divergence_coef > 0:
             divergence = self.divergence_on_rollout(batch, distribution)
-            objective = objective - self.expert_divergence_coef * divergence
+            objective = objective - self.divergence_coef * divergence
         return ExpertObjective(objective, entropy, divergence)
 
     def update_expert(self) -> None:
@@ -244,11 +249,11 @@ class A2DTRPO(A2DAlgorithm):
         direction = conjugate_gradient_solver(fisher_vector_product, objective_grad, max_iter=self.cg_max_steps)
         curvature = max(float(th.dot(direction, fisher_vector_product(direction, retain_graph=False))), 1e-12)
         max_step = np.sqrt(2 * self.target_kl / curvature)
-        if self.expert_divergence_coef > 0:
+        if self.divergence_coef > 0:
             # The divergence's curvature along the direction is about coef x the Fisher's (the trainee imitates the
             # old expert): the quadratic model's maximum along it lies at gain / (coef x curvature)
             gain = float(th.dot(objective_grad, direction))
-            max_step = min(max_step, max(gain, 0.0) / (self.expert_divergence_coef * curvature))
+            max_step = min(max_step, max(gain, 0.0) / (self.divergence_coef * curvature))
         originals = [param.detach().clone() for param in params]
         success, step_kl, accepted = False, 0.0, current
         with th.no_grad():

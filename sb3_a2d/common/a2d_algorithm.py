@@ -40,11 +40,13 @@ from sb3_a2d.common.asymmetric.policies import (
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 from sb3_a2d.common.validation import (
     A2D_RULES,
+    ADAPTIVE_DIVERGENCE_COEF_RANGE,
     Rule,
     check_arguments,
     check_arguments_given,
     check_finite_inputs,
     checked_beta,
+    divergence_coefficient,
     key_tuple,
     optional_key_tuple,
 )
@@ -166,7 +168,15 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         (paper appendix, "Estimating the Q Function"), so the expert can drift to behaviour that the trainee cannot
         represent, and the trainee's average of it fails (Frozen Lake: crossing the ice where the expert knows it
         holds). This term keeps the expert where the trainee can follow it. F is in nats and the advantages are
-        normalized, so its weight does not depend on the reward's scale
+        normalized, so its weight does not depend on the reward's scale. ``"auto"`` (or ``"auto_<initial>"``, as
+        SAC's ``ent_coef``) adapts the weight after every projection with PPO's adaptive KL penalty rule
+        (Schulman et al. 2017): doubled while F is above 1.5 x ``target_divergence``, halved while it is below
+        ``target_divergence`` / 1.5, within [0.01, 10]. How much weight an env needs is not known in advance: where
+        the trainee can follow the expert, F stays small and the term fades, so it does not hold back an expert
+        that the trainee is about to catch up with; where the expert learns what the trainee cannot copy, F grows
+        and the term with it
+    :param target_divergence: The F, in nats, that ``expert_divergence_coef="auto"`` keeps the pair near (unused
+        with a fixed weight)
     :param ent_coef: Entropy coefficient of the expert: a float, a schedule of the remaining progress (1 to 0),
         or ``"lin_<value>"`` for a linear decay from ``<value>`` to 0 over the ``learn`` call (exploration early,
         a sharp policy at the end: the stochastic trainee is what gets evaluated)
@@ -238,7 +248,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         normalize_advantage: bool = True,
         relative_advantage_std_floor: float = 0.02,
         max_importance_weight: float | None = 10.0,
-        expert_divergence_coef: float = 0.0,
+        expert_divergence_coef: float | str = 0.0,
+        target_divergence: float = 0.05,
         ent_coef: float | str | Schedule = 0.0,
         vf_coef: float = 0.5,
         max_grad_norm: float = 0.5,
@@ -299,6 +310,10 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.return_scale = 0.0
         self.max_importance_weight = max_importance_weight
         self.expert_divergence_coef = expert_divergence_coef
+        self.target_divergence = target_divergence
+        #: The divergence term's weight now: ``expert_divergence_coef``, or its adapted value when that is "auto"
+        #: (set by ``_setup_model``; a loaded model keeps the value it was saved with)
+        self.divergence_coef: float | None = None
         self.q_learning_rate = q_learning_rate
         self.check_finite = check_finite
         #: F(psi), the divergence over the imitation buffer D after the last projection (NaN before the first)
@@ -389,6 +404,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             self.beta = checked_beta(self.beta_schedule(self._n_iterations), self._n_iterations, owner)
         check_arguments(self, self.argument_rules)
         self.beta = float(self.beta)
+        initial, self._divergence_coef_adapts = divergence_coefficient(self.expert_divergence_coef, owner)
+        if not self._divergence_coef_adapts or self.divergence_coef is None:
+            self.divergence_coef = initial
 
     def _setup_model(self) -> None:
         self._resolve_arguments()
@@ -657,7 +675,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         """Step 2 (Algorithm 1, line 11): the importance-weighted policy gradient of eq. ``a2d_update``.
 
         With ``use_q``, the advantage is Q(b, a) - V(b) of the trainee instead of GAE on V_beta. Then
-        :meth:`update_expert` moves the expert (with ``expert_divergence_coef`` > 0, the divergence F on the rollout
+        :meth:`update_expert` moves the expert (with a divergence weight > 0, the divergence F on the rollout
         joins its loss) and fits both value functions (and Q) on the same GAE returns, each on its own keys.
         """
         self.update_return_scale()
@@ -833,9 +851,24 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         if self.train_expert:
             self.refine_expert()
         self.project_trainee()
+        self._adapt_divergence_coef()
         self._log_iteration()
         self._n_iterations += 1
         self.beta = self._next_beta()
+
+    def _adapt_divergence_coef(self) -> None:
+        """With ``expert_divergence_coef="auto"``: PPO's adaptive KL penalty rule on F after the projection (see the
+        class docstring); the next expert update uses the new weight."""
+        if not (self._divergence_coef_adapts and self.train_expert) or not np.isfinite(self.divergence):
+            return
+        assert self.divergence_coef is not None
+        coef = self.divergence_coef
+        if self.divergence > 1.5 * self.target_divergence:
+            coef *= 2.0
+        elif self.divergence < self.target_divergence / 1.5:
+            coef /= 2.0
+        low, high = ADAPTIVE_DIVERGENCE_COEF_RANGE
+        self.divergence_coef = min(max(coef, low), high)
 
     def _next_beta(self) -> float:
         if self.beta_schedule is not None:
@@ -850,6 +883,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         weights = np.exp(self.rollout_buffer.expert_log_probs - self.rollout_buffer.log_probs)
         self.logger.record("a2d/beta", self.beta)
         self.logger.record("a2d/divergence", self.divergence)
+        if self.train_expert:
+            self.logger.record("a2d/divergence_coef", self.divergence_coef)
         self.logger.record("a2d/importance_weight_mean", float(np.mean(weights)))
         self.logger.record("a2d/importance_weight_max", float(np.max(weights)))
         if self._trainee_value_losses:

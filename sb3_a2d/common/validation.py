@@ -158,10 +158,48 @@ A2D_RULES: tuple[Rule, ...] = (
         "the importance weights are truncated at it; a value <= 0 would flip the gradient's sign; None: no truncation",
         optional=True,
     ),
-    non_negative("expert_divergence_coef", "0 is the paper's update"),
+    positive("target_divergence", "the divergence, in nats, that expert_divergence_coef='auto' keeps F near"),
     non_negative("vf_coef"),
     positive("max_grad_norm"),
 )
+
+
+#: The range of an adapted divergence weight. The advantages in the expert's loss are normalized to unit std, so
+#: below the lower bound the term hardly moves the expert and above the upper one the policy term hardly does; the
+#: bounds keep the weight a few doublings away from mattering in either direction.
+ADAPTIVE_DIVERGENCE_COEF_RANGE = (0.01, 10.0)
+
+
+def divergence_coefficient(value: Any, owner: str) -> tuple[float, bool]:
+    """The initial weight of the divergence term, and whether it adapts, from ``expert_divergence_coef``: a number
+    >= 0 (a fixed weight; 0 is the paper's update), ``"auto"`` (adapted, starting at 0.1) or ``"auto_<initial>"``
+    (adapted, starting at ``<initial>``), as SAC's ``ent_coef``.
+
+    :param value: The argument's value
+    :param owner: The class name, for the message
+    :raises TypeError: for a value of the wrong type
+    :raises ValueError: for a value out of range or a string of another form
+    """
+    low, high = ADAPTIVE_DIVERGENCE_COEF_RANGE
+    message = (
+        f"{owner}: expert_divergence_coef={value!r} is not accepted; pass a number >= 0 (a fixed weight; 0 is the "
+        f"paper's update), 'auto' (adapted so that F stays near target_divergence) or 'auto_<initial weight>' with "
+        f"an initial weight in [{low}, {high}], e.g. 'auto_0.5'."
+    )
+    if isinstance(value, str):
+        if value == "auto":
+            return 0.1, True
+        if not value.startswith("auto_"):
+            raise ValueError(message)
+        try:
+            initial = float(value[len("auto_") :])
+        except ValueError:
+            raise ValueError(message) from None
+        if not low <= initial <= high:
+            raise ValueError(message)
+        return initial, True
+    Rule("expert_divergence_coef", "float", low=0.0, why="0 is the paper's update; or 'auto'").check(value, owner)
+    return float(value), False
 
 
 #: The arguments of ``AsymmetricPPO`` that SB3's PPO does not check (it checks its own). The keys are those of
