@@ -172,6 +172,61 @@ def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(algo):
     assert pulled < (0.95 if algo is A2D else 0.99) * before
 
 
+def test_the_adaptive_divergence_weight_follows_ppos_rule(tmp_path):
+    """expert_divergence_coef="auto": doubled while F > 1.5 x target, halved while F < target / 1.5, unchanged in
+    between, within [0.01, 10]; the expert's next update uses it; a saved model keeps the weight it had."""
+    model = A2D("MultiInputPolicy", tiger_door(), beta=0.0, target_divergence=0.05, seed=0, **COMPACT)
+    assert model.expert_divergence_coef == "auto" and model.divergence_coef == 0.1
+
+    def adapt(divergence: float) -> float:
+        model.divergence = divergence
+        model._adapt_divergence_coef()
+        return model.divergence_coef
+
+    assert adapt(0.08) == pytest.approx(0.2)
+    assert adapt(0.05) == pytest.approx(0.2)  # within [target / 1.5, 1.5 x target]
+    assert adapt(0.07) == pytest.approx(0.2)
+    assert adapt(0.02) == pytest.approx(0.1)
+    assert adapt(float("nan")) == pytest.approx(0.1)  # no measurement yet
+    for _ in range(20):
+        adapt(1.0)
+    assert model.divergence_coef == 10.0
+    for _ in range(20):
+        adapt(0.0)
+    assert model.divergence_coef == 0.01
+    adapt(1.0)
+    model.save(tmp_path / "model.zip")
+    loaded = A2D.load(tmp_path / "model.zip", env=tiger_door())
+    assert loaded.divergence_coef == pytest.approx(0.02) and loaded.expert_divergence_coef == "auto"
+
+    # The adapted weight is the one the expert's loss uses: at the upper bound the term pulls the expert to the
+    # trainee as a fixed weight of 10 does
+    def divergence_after_refine(**kwargs) -> float:
+        model = A2D("MultiInputPolicy", tiger_door(), beta=0.0, ent_coef=0.0, seed=0, **kwargs, **SMALL[A2D])
+        sharpen(model.expert)
+        fresh_rollout(model)
+        model.rollout_buffer.advantages[:] = 0.0
+        model.refine_expert()
+        return model.divergence_on_buffer()
+
+    assert divergence_after_refine(expert_divergence_coef="auto_10") == pytest.approx(
+        divergence_after_refine(expert_divergence_coef=10.0), rel=1e-5
+    )
+    assert divergence_after_refine(expert_divergence_coef="auto_0.01") < divergence_after_refine(
+        expert_divergence_coef=0.0
+    )
+
+    # A fixed weight, and AIL's frozen expert, never adapt
+    fixed = A2D("MultiInputPolicy", tiger_door(), expert_divergence_coef=0.5, seed=0, **COMPACT)
+    fixed.divergence = 1.0
+    fixed._adapt_divergence_coef()
+    assert fixed.divergence_coef == 0.5
+    ail = A2D("MultiInputPolicy", tiger_door(), train_expert=False, expert=fixed.expert, seed=0, **COMPACT)
+    ail.divergence = 1.0
+    ail._adapt_divergence_coef()
+    assert ail.divergence_coef == 0.1
+
+
 def test_ppo_at_beta_one_is_ppo():
     """With beta = 1 the importance weights are exactly 1 and the expert's loss is PPO's clipped surrogate,
     also away from theta_old (where clipping is active)."""
@@ -751,6 +806,12 @@ def test_bad_input():
         A2D("MultiInputPolicy", env, ent_coef="exp_0.1", **COMPACT)
     with pytest.raises(ValueError, match=r"expert_divergence_coef=-1\.0 is not accepted"):
         A2D("MultiInputPolicy", env, expert_divergence_coef=-1.0, **COMPACT)
+    for bad in ("auto_x", "automatic", "auto_0", "auto_100"):
+        with pytest.raises(ValueError, match=r"'auto_<initial weight>' with an initial weight in \[0\.01, 10\.0\]"):
+            A2D("MultiInputPolicy", env, expert_divergence_coef=bad, **COMPACT)
+    assert A2D("MultiInputPolicy", env, expert_divergence_coef="auto_0.5", **COMPACT).divergence_coef == 0.5
+    with pytest.raises(ValueError, match=r"target_divergence=0 is not accepted"):
+        A2D("MultiInputPolicy", env, target_divergence=0, **COMPACT)
     with pytest.warns(UserWarning, match="batch_size=48 does not divide"):
         A2D("MultiInputPolicy", env, trainee_keys=("compact",), n_steps=64, batch_size=48)
     other = A2D(

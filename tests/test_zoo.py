@@ -171,8 +171,8 @@ def test_every_yaml_entry_builds(algo, env_id):
         if algo in ("a2d", "recurrent_a2d"):
             assert list(model.trainee.observation_space.spaces) == [trainee_key]
             assert sorted(model.expert.observation_space.spaces) == sorted(["state", trainee_key])
-            # The paper's update: no divergence term
-            assert type(model) is (A2D if algo == "a2d" else RecurrentA2D) and model.expert_divergence_coef == 0.0
+            # The divergence weight adapts to the env
+            assert type(model) is (A2D if algo == "a2d" else RecurrentA2D) and model.expert_divergence_coef == "auto"
         elif algo == "asym_ppo":
             assert model.actor_keys == (trainee_key,) and model.critic_keys == ("state",)
         else:

@@ -10,7 +10,7 @@
 # square once in sight: 4-px patches for the small CNN. 1024 interactions per iteration as 8 envs x 128 steps
 # (episodes last at most 90 steps). The state holds everything the image shows, so the expert does not read it.
 # gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 as the driving comparison's PPO entries (ppo.yml) have them.
-# expert_divergence_coef 1.0 (the constructor's is 0, the paper's update): an expert that knows whether a child is
+# expert_divergence_coef 1.0, fixed (the constructor adapts it): an expert that knows whether a child is
 # there could otherwise learn to speed past the truck when there is none, which the trainee cannot copy; the term
 # keeps the expert where the trainee can follow.
 a2d_envs/OccludedPedestrianDiscrete-v0: &driving
