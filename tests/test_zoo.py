@@ -251,14 +251,16 @@ def test_sampler_and_converter_agree_and_build():
         "beta_decay": 0.7,
         "one_minus_gae_lambda": 0.05,
         "ent_coef": 0.003,
-        "expert_divergence_coef": 2.0,
         "learning_rate": 1e-3,
         "imitation_learning_rate": 5e-4,
         "imitation_epochs": 3,
         "imitation_buffer_size_pow": 11,
         "n_steps_pow": 8,
     }
-    for algo, sampler, extra in ((A2D, sample_a2d_params, {}), (A2DTRPO, sample_a2d_trpo_params, {"target_kl": 0.02})):
+    for algo, sampler, extra in (
+        (A2D, sample_a2d_params, {"target_divergence": 0.02}),
+        (A2DTRPO, sample_a2d_trpo_params, {"expert_divergence_coef": 2.0, "target_kl": 0.02}),
+    ):
         trial = optuna.trial.FixedTrial({**params, **extra})
         sampled = sampler(trial, n_actions=0, n_envs=1, additional_args={})
         assert sampled == convert_a2d_params({**params, **extra})  # --trial-id reloads a trial through the converter
@@ -268,7 +270,10 @@ def test_sampler_and_converter_agree_and_build():
         env_id = CARTPOLE if algo is A2D else TIGER_DOOR
         model = algo(env=env_id, **{**load_hyperparameters(name, env_id), **sampled})
         assert (model.n_steps, model.imitation_buffer.buffer_size, model.beta_decay) == (256, 2048, 0.7)
-        assert model.expert_divergence_coef == 2.0
+        if algo is A2D:
+            assert model.expert_divergence_coef == "auto" and model.target_divergence == 0.02
+        else:
+            assert model.expert_divergence_coef == 2.0
         assert model.gae_lambda == pytest.approx(0.95)
     assert model.target_kl == 0.02  # A2DTRPO's trust region
 

@@ -27,8 +27,9 @@ def convert_a2d_params(sampled_params: dict[str, Any]) -> dict[str, Any]:
 
 
 def sample_a2d_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """Sample A2D hyperparameters: beta's decay, GAE lambda, the entropy bonus, the weight of the divergence term,
-    both learning rates, the imitation epochs and buffer size, and ``n_steps``.
+    """Sample A2D hyperparameters: beta's decay, GAE lambda, the entropy bonus, the divergence that the adapted
+    weight of the divergence term keeps the pair near (``target_divergence``), both learning rates, the imitation
+    epochs and buffer size, and ``n_steps``.
 
     The ranges bracket the paper's gridworld settings (beta x 0.8 per iteration, lambda 0.9-0.95, 2 imitation
     epochs over a FIFO of 5000 observations, 2000 steps per iteration). ``n_steps`` is per env and a power of two,
@@ -40,12 +41,15 @@ def sample_a2d_params(trial: optuna.Trial, n_actions: int, n_envs: int, addition
     :param additional_args: Unused (rl-zoo's signature: replay buffer details)
     :return: keyword arguments of :class:`sb3_a2d.A2D`
     """
-    return _sampled(trial, _sample_shared(trial))
+    sampled_params = _sample_shared(trial)
+    sampled_params["target_divergence"] = trial.suggest_float("target_divergence", 0.01, 0.3, log=True)
+    return _sampled(trial, sampled_params)
 
 
 def sample_a2d_trpo_params(trial: optuna.Trial, n_actions: int, n_envs: int, additional_args: dict) -> dict[str, Any]:
-    """Sample A2DTRPO hyperparameters: those of :func:`sample_a2d_params` and the trust region ``target_kl`` (the
-    range of rl-zoo's TRPO sampler).
+    """Sample A2DTRPO hyperparameters: those of :func:`sample_a2d_params` but a fixed weight of the divergence term
+    (``expert_divergence_coef``, the class's default being a fixed one) instead of ``target_divergence``, and the
+    trust region ``target_kl`` (the range of rl-zoo's TRPO sampler).
 
     :param trial: The Optuna trial
     :param n_actions: Unused (rl-zoo's signature: the action dimension, for action noise)
@@ -54,6 +58,8 @@ def sample_a2d_trpo_params(trial: optuna.Trial, n_actions: int, n_envs: int, add
     :return: keyword arguments of :class:`sb3_a2d.A2DTRPO`
     """
     sampled_params = _sample_shared(trial)
+    # 0, the paper's update, is excluded
+    sampled_params["expert_divergence_coef"] = trial.suggest_float("expert_divergence_coef", 0.1, 10.0, log=True)
     sampled_params["target_kl"] = trial.suggest_float("target_kl", 1e-3, 0.1, log=True)
     return _sampled(trial, sampled_params)
 
@@ -64,8 +70,6 @@ def _sample_shared(trial: optuna.Trial) -> dict[str, Any]:
         "beta_decay": trial.suggest_float("beta_decay", 0.5, 0.95),
         "one_minus_gae_lambda": trial.suggest_float("one_minus_gae_lambda", 0.01, 0.5, log=True),
         "ent_coef": trial.suggest_float("ent_coef", 1e-4, 0.05, log=True),
-        # The divergence term's weight (0, the paper's update, is excluded)
-        "expert_divergence_coef": trial.suggest_float("expert_divergence_coef", 0.1, 10.0, log=True),
         "learning_rate": trial.suggest_float("learning_rate", 1e-4, 3e-3, log=True),
         "imitation_learning_rate": trial.suggest_float("imitation_learning_rate", 1e-4, 3e-3, log=True),
         "imitation_epochs": trial.suggest_int("imitation_epochs", 1, 8),
