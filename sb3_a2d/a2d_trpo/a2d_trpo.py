@@ -61,9 +61,10 @@ class A2DTRPO(A2DAlgorithm):
     :param line_search_shrinking_factor: Step-size reduction factor of the backtracking line search
     :param line_search_max_iter: Maximum number of steps of the line search
     :param expert_divergence_coef: Weight of the divergence term in the expert's objective (see
-        :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`); 1.0 by default, unlike :class:`~sb3_a2d.A2D`'s 0: a
-        TRPO step has the trust region's size however weak the signal, and can carry the expert in one iteration
-        to behaviour that the trainee cannot copy; the term also bounds the step (see ``target_kl``). ``"auto"``
+        :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`); a fixed 1.0 by default, unlike
+        :class:`~sb3_a2d.A2D`'s adapted weight: a TRPO step has the trust region's size however weak the signal,
+        and can carry the expert in one iteration to behaviour that the trainee cannot copy before F, measured
+        after it, could raise an adapted weight; the term also bounds the step (see ``target_kl``). ``"auto"``
         adapts it as for :class:`~sb3_a2d.A2D`
     :param target_divergence: The F, in nats, that ``expert_divergence_coef="auto"`` keeps the pair near (unused
         with a fixed weight)
