@@ -312,8 +312,8 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.expert_divergence_coef = expert_divergence_coef
         self.target_divergence = target_divergence
         #: The divergence term's weight now: ``expert_divergence_coef``, or its adapted value when that is "auto"
-        #: (set by ``_setup_model``; a loaded model keeps the value it was saved with)
-        self.divergence_coef: float | None = None
+        #: (set by ``_setup_model``, NaN until then; a loaded model keeps the value it was saved with)
+        self.divergence_coef = float("nan")
         self.q_learning_rate = q_learning_rate
         self.check_finite = check_finite
         #: F(psi), the divergence over the imitation buffer D after the last projection (NaN before the first)
@@ -405,7 +405,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         check_arguments(self, self.argument_rules)
         self.beta = float(self.beta)
         initial, self._divergence_coef_adapts = divergence_coefficient(self.expert_divergence_coef, owner)
-        if not self._divergence_coef_adapts or self.divergence_coef is None:
+        if not self._divergence_coef_adapts or not np.isfinite(self.divergence_coef):
             self.divergence_coef = initial
 
     def _setup_model(self) -> None:
@@ -861,7 +861,6 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         class docstring); the next expert update uses the new weight."""
         if not (self._divergence_coef_adapts and self.train_expert) or not np.isfinite(self.divergence):
             return
-        assert self.divergence_coef is not None
         coef = self.divergence_coef
         if self.divergence > 1.5 * self.target_divergence:
             coef *= 2.0
