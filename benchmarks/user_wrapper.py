@@ -69,7 +69,7 @@ def run_one(method: str, seed: int, budget: int, episodes: int) -> dict:
     import torch as th
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import VecEnvWrapper
+    from stable_baselines3.common.vec_env import VecExtractDictObs
 
     from sb3_a2d import A2D
     from sb3_a2d.experiments.provenance import provenance
@@ -80,24 +80,8 @@ def run_one(method: str, seed: int, budget: int, episodes: int) -> dict:
     if method == "a2d":
         model = A2D("MultiInputPolicy", env, expert_keys=("state",), trainee_keys=("view",), n_steps=256, seed=seed)
     else:
-
-        class ViewOnly(VecEnvWrapper):
-            """PPO on the view alone: the other keys are dropped."""
-
-            def __init__(self, venv):
-                super().__init__(venv, observation_space=venv.observation_space["view"])
-
-            def reset(self):
-                return self.venv.reset()["view"]
-
-            def step_wait(self):
-                obs, rewards, dones, infos = self.venv.step_wait()
-                for info in infos:
-                    if "terminal_observation" in info:
-                        info["terminal_observation"] = info["terminal_observation"]["view"]
-                return obs["view"], rewards, dones, infos
-
-        model = PPO("MlpPolicy", ViewOnly(env), n_steps=256, seed=seed)
+        # PPO on the view alone: SB3's wrapper keeps one key of the Dict (terminal observations included)
+        model = PPO("MlpPolicy", VecExtractDictObs(env, "view"), n_steps=256, seed=seed)
     model.learn(budget)
     train_seconds = time.time() - start
 
