@@ -11,6 +11,11 @@
 # so the expert does not read them; gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 are the paper's gridworld
 # values (episodes of up to 100 steps whose only rewards come at the end). A 64-unit LSTM holds the one bit of the
 # layout and where the agent has been.
+# - A fixed divergence weight of 1.0, as in the glimpse entry below: the trainee learns to remember only from the
+#   expert's labels that follow what it saw on the button, so it must keep visiting the button while it learns. An
+#   adapted weight starts low, and in the first iterations the expert learns the MDP's shortcut (straight to the
+#   goal); the trainee, copying it, stops going to the button, and the weight, raised once F is high, then holds
+#   the expert at the trainee's memoryless gamble.
 a2d_envs/TigerDoorMemory-v0:
   n_timesteps: !!float 2e5
   policy: MultiInputLstmPolicy
@@ -22,6 +27,7 @@ a2d_envs/TigerDoorMemory-v0:
   ent_coef: 0.01
   n_envs: 8
   n_steps: 256
+  expert_divergence_coef: 1.0
   policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64))"
 
 # The occluded pedestrian with a glimpse (highway-env; `pip install -e ".[driving]"`): the child shows itself for a
