@@ -11,11 +11,11 @@
 # so the expert does not read them; gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 are the paper's gridworld
 # values (episodes of up to 100 steps whose only rewards come at the end). A 64-unit LSTM holds the one bit of the
 # layout and where the agent has been.
-# - A fixed divergence weight of 1.0, as in the glimpse entry below: the trainee learns to remember only from the
-#   expert's labels that follow what it saw on the button, so it must keep visiting the button while it learns. An
-#   adapted weight starts low, and in the first iterations the expert learns the MDP's shortcut (straight to the
-#   goal); the trainee, copying it, stops going to the button, and the weight, raised once F is high, then holds
-#   the expert at the trainee's memoryless gamble.
+# - A fixed divergence weight of 1.0, as in the glimpse entry below. Until the trainee remembers, F cannot fall
+#   far below what forgetting the button costs it, and the expert must keep showing the layout-dependent choice
+#   that the trainee learns to remember from. An adapted weight holds F at target_divergence, below that cost, and
+#   the expert at the trainee's memoryless gamble; started low, it also lets the expert learn the MDP's shortcut
+#   first, which the trainee copies, and so it stops visiting the button.
 a2d_envs/TigerDoorMemory-v0:
   n_timesteps: !!float 2e5
   policy: MultiInputLstmPolicy
