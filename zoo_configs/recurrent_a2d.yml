@@ -13,9 +13,8 @@
 # layout and where the agent has been.
 # - A fixed divergence weight of 1.0, as in the glimpse entry below. Until the trainee remembers, F cannot fall
 #   far below what forgetting the button costs it, and the expert must keep showing the layout-dependent choice
-#   that the trainee learns to remember from. An adapted weight holds F at target_divergence, below that cost, the
-#   expert near what the trainee does now and the trainee at its memoryless gamble; started low, it also lets the expert learn the MDP's shortcut
-#   first, which the trainee copies, and so it stops visiting the button.
+#   that the trainee learns to remember from. An adapted weight holds F at target_divergence, below that cost,
+#   the expert near what the trainee does now, and the trainee at its memoryless gamble.
 a2d_envs/TigerDoorMemory-v0:
   n_timesteps: !!float 2e5
   policy: MultiInputLstmPolicy
