@@ -82,7 +82,7 @@ a2d_envs/Pendulum-HiddenVelocity-v0:
 # Tiger Door Memory with a feed-forward trainee: the baseline of recurrent_a2d.yml's entry, with the same settings
 # (see there); with `frame_stack: 4` the trainee sees the last 4 views, one fewer than the memory the task needs.
 a2d_envs/TigerDoorMemory-v0:
-  n_timesteps: !!float 2e5
+  n_timesteps: !!float 3e5
   policy: MultiInputPolicy
   expert_keys: [state]
   trainee_keys: [compact]

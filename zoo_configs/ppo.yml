@@ -43,6 +43,7 @@ a2d_envs/TigerDoor3-v0:
 
 a2d_envs/TigerDoorMemory-v0:
   <<: *gridworld
+  n_timesteps: !!float 3e5
 
 # The occluded-pedestrian scenario: RL (image), and RL (MDP) with --env-kwargs observation_keys:"['state']";
 # A2D's rollout shape (8 envs x 128 steps), its minibatches of 64 and constant learning rate (the values the

@@ -4,7 +4,7 @@
 # Adam is fused, as recurrent A2D's is by default (ppo.yml says why).
 
 a2d_envs/TigerDoorMemory-v0:
-  n_timesteps: !!float 2e5
+  n_timesteps: !!float 3e5
   policy: MultiInputLstmPolicy
   env_kwargs:
     observation_keys: [compact]

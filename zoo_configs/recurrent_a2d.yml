@@ -15,8 +15,10 @@
 #   far below what forgetting the button costs it, and the expert must keep showing the layout-dependent choice
 #   that the trainee learns to remember from. An adapted weight holds F at target_divergence, below that cost,
 #   the expert near what the trainee does now, and the trainee at its memoryless gamble.
+# - 300k interactions, 100k more than the other gridworlds: the trainee learns to remember only once the expert
+#   has settled on the layout-dependent route, late in training. The memory suite's other methods get the same.
 a2d_envs/TigerDoorMemory-v0:
-  n_timesteps: !!float 2e5
+  n_timesteps: !!float 3e5
   policy: MultiInputLstmPolicy
   expert_keys: [state]
   trainee_keys: [compact]
