@@ -40,6 +40,7 @@ def make_minigrid(
     n_stack: int = 1,
     observation_keys: Sequence[str] | None = None,
     state_frame: str = "egocentric",
+    encoding: str = "scaled",
     **env_kwargs: Any,
 ) -> MiniGridPrivileged:
     """Make a MiniGrid env and wrap it in :class:`~a2d_envs.wrappers.MiniGridPrivileged`.
@@ -53,6 +54,8 @@ def make_minigrid(
     :param observation_keys: keys to return; ``None`` returns the state and the view
     :param state_frame: frame of the state's grid, ``"egocentric"`` or ``"absolute"``
         (see :func:`~a2d_envs.wrappers.minigrid_state`)
+    :param encoding: how the state and the symbolic view encode each cell, ``"scaled"`` or ``"one_hot"``
+        (see :func:`~a2d_envs.wrappers.encode_minigrid_cells`)
     :param env_kwargs: passed to the MiniGrid env (e.g. ``max_steps``, ``render_mode``)
     :return: the wrapped env
     """
@@ -76,6 +79,7 @@ def make_minigrid(
         observation_keys=observation_keys,
         n_stack=n_stack,
         state_frame=state_frame,
+        encoding=encoding,
     )
 
 
@@ -137,10 +141,19 @@ EXTERNAL_IDS: dict[str, tuple[str, dict[str, Any], int | None]] = {
         {"env_id": "MiniGrid-MemoryS7-v0", "agent_view_size": 3, "actions": NAVIGATION_ACTIONS, "n_stack": 4},
         None,
     ),
-    # The same task without the stack, for trainees with a memory of their own (RecurrentA2D, RecurrentPPO)
+    # The same task without the stack, for trainees with a memory of their own (RecurrentA2D, RecurrentPPO). The
+    # choice rests on which of two fixed cells holds the object shown at a third: in the absolute frame those
+    # are the same inputs in every episode, and one-hot cells make a key and a ball as different as any two
+    # objects (scaled, they differ by a tenth), for the state and the view alike
     "a2d_envs/MiniGrid-MemoryS7-View3-v0": (
         _MINIGRID,
-        {"env_id": "MiniGrid-MemoryS7-v0", "agent_view_size": 3, "actions": NAVIGATION_ACTIONS},
+        {
+            "env_id": "MiniGrid-MemoryS7-v0",
+            "agent_view_size": 3,
+            "actions": NAVIGATION_ACTIONS,
+            "state_frame": "absolute",
+            "encoding": "one_hot",
+        },
         None,
     ),
     "a2d_envs/CartPole-HiddenVelocity-v0": (

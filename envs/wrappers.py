@@ -41,7 +41,6 @@ DOOR_KEY_ACTIONS = (MINIGRID_LEFT, MINIGRID_RIGHT, MINIGRID_FORWARD, MINIGRID_PI
 _MINIGRID_ENCODING_SCALE = 10.0
 _MINIGRID_AGENT_TYPE = 10
 _NUM_DIRECTIONS = 4
-_CARRIED_SIZE = 3
 
 MINIGRID_INSTALL_HINT = "pip install minigrid (or pip install 'sb3-a2d[external]')"
 
@@ -337,6 +336,56 @@ def _check_actions(actions: Sequence[int], n_actions: int) -> tuple[int, ...]:
 
 #: Frames of :func:`minigrid_state`'s grid
 MINIGRID_STATE_FRAMES = ("egocentric", "absolute")
+#: Encodings of a MiniGrid cell in :func:`minigrid_state` and :func:`minigrid_symbolic_view`
+MINIGRID_ENCODINGS = ("scaled", "one_hot")
+
+
+def _check_encoding(encoding: str) -> None:
+    if encoding not in MINIGRID_ENCODINGS:
+        raise ValueError(f"encoding must be one of {MINIGRID_ENCODINGS}, got {encoding!r}")
+
+
+def _one_hot_sizes() -> tuple[int, int, int]:
+    """The one-hot blocks' sizes: MiniGrid's object types, its colours, and the states (up to 3: the agent's cell
+    holds its direction there)."""
+    import_minigrid()
+    from minigrid.core.constants import COLOR_TO_IDX, OBJECT_TO_IDX, STATE_TO_IDX
+
+    return len(OBJECT_TO_IDX), len(COLOR_TO_IDX), max(len(STATE_TO_IDX), _NUM_DIRECTIONS)
+
+
+def minigrid_cell_size(encoding: str = "scaled") -> int:
+    """The number of values :func:`encode_minigrid_cells` gives each cell.
+
+    :param encoding: ``"scaled"`` (3: object type, colour and state, each divided by 10) or ``"one_hot"`` (one
+        one-hot block for each of the three: MiniGrid's object types, its colours, and the states, whose indices
+        go up to 3 because the agent's cell holds its direction there)
+    :return: values per cell
+    """
+    _check_encoding(encoding)
+    return 3 if encoding == "scaled" else sum(_one_hot_sizes())
+
+
+def encode_minigrid_cells(cells: np.ndarray, encoding: str = "scaled") -> np.ndarray:
+    """MiniGrid's integer encodings of cells (object type, colour, state) as a flat ``float32`` vector in [0, 1].
+
+    - ``"scaled"``: each integer divided by 10, three values per cell. Objects then differ by a tenth of the range
+      (a key 0.5, a ball 0.6), which a network can tell apart where the difference decides little (lava from
+      floor) but learns slowly where a single object's identity decides the task (MiniGrid's Memory);
+    - ``"one_hot"``: a one-hot block for the type, the colour and the state (:func:`minigrid_cell_size` values per
+      cell), so that any two objects differ by as much as any other two.
+
+    :param cells: integer array whose last axis holds the three encodings
+    :param encoding: ``"scaled"`` or ``"one_hot"``
+    :return: the cells' values in the order of ``cells`` (C order), flat
+    """
+    _check_encoding(encoding)
+    cells = np.asarray(cells)
+    if encoding == "scaled":
+        return cells.astype(np.float32).ravel() / _MINIGRID_ENCODING_SCALE
+    flat = cells.reshape(-1, 3).astype(np.int64)
+    blocks = [np.eye(size, dtype=np.float32)[flat[:, channel]] for channel, size in enumerate(_one_hot_sizes())]
+    return np.concatenate(blocks, axis=1).ravel()
 
 
 def _minigrid_state_grid_shape(width: int, height: int, frame: str = "egocentric") -> tuple[int, int]:
@@ -354,10 +403,10 @@ def _minigrid_state_grid_shape(width: int, height: int, frame: str = "egocentric
     return side, side
 
 
-def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric") -> np.ndarray:
+def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric", encoding: str = "scaled") -> np.ndarray:
     """The full MiniGrid state as a flat ``float32`` vector in [0, 1].
 
-    Made of three parts, each MiniGrid encoding divided by 10:
+    Made of three parts, each cell's MiniGrid encoding given as ``encoding`` says (:func:`encode_minigrid_cells`):
 
     - ``grid.encode()`` (object type, colour, state per cell) with the agent drawn in at ``agent_pos`` as
       ``[10, 0, agent_dir]``, as MiniGrid's ``FullyObsWrapper`` does. With ``frame="egocentric"`` (the default)
@@ -372,15 +421,19 @@ def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric") -> np.ndarray:
       some seeds into avoiding lava without ever reaching the goal, where the same learners on the partial view
       did not.
     - the agent's direction, one-hot (4), in both frames;
-    - the carried object's encoding (3; zeros when nothing is carried): picking an object up removes it from the
-      grid (``agent.carrying`` holds it), so without this part a key in hand would be indistinguishable from no key.
+    - the carried object's encoding (one cell's values; zeros when nothing is carried): picking an object up
+      removes it from the grid (``agent.carrying`` holds it), so without this part a key in hand would be
+      indistinguishable from no key.
 
     :param unwrapped: a ``minigrid.minigrid_env.MiniGridEnv`` after reset
     :param frame: ``"egocentric"`` or ``"absolute"`` (see above)
-    :return: the state, of length ``rows * columns * 3 + 4 + 3`` (rows, columns: the grid, or the square around it)
+    :param encoding: ``"scaled"`` or ``"one_hot"`` (see :func:`encode_minigrid_cells`)
+    :return: the state, of length ``(rows * columns + 1) * cell + 4`` (rows, columns: the grid, or the square around
+        it; cell: :func:`minigrid_cell_size`)
     """
     if frame not in MINIGRID_STATE_FRAMES:
         raise ValueError(f"frame must be one of {MINIGRID_STATE_FRAMES}, got {frame!r}")
+    _check_encoding(encoding)
     grid = unwrapped.grid.encode()
     x, y = int(unwrapped.agent_pos[0]), int(unwrapped.agent_pos[1])
     direction_index = int(unwrapped.agent_dir)
@@ -394,27 +447,28 @@ def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric") -> np.ndarray:
         grid = np.rot90(canvas, (3 - direction_index) % _NUM_DIRECTIONS, axes=(0, 1))
     direction = np.zeros(_NUM_DIRECTIONS, dtype=np.float32)
     direction[direction_index] = 1.0
-    carried = np.zeros(_CARRIED_SIZE, dtype=np.float32)
-    if unwrapped.carrying is not None:
-        carried[:] = unwrapped.carrying.encode()
-    return np.concatenate(
-        [grid.astype(np.float32).ravel() / _MINIGRID_ENCODING_SCALE, direction, carried / _MINIGRID_ENCODING_SCALE]
-    )
+    if unwrapped.carrying is None:
+        carried = np.zeros(minigrid_cell_size(encoding), dtype=np.float32)
+    else:
+        carried = encode_minigrid_cells(np.array(unwrapped.carrying.encode()), encoding)
+    return np.concatenate([encode_minigrid_cells(grid, encoding), direction, carried])
 
 
-def minigrid_symbolic_view(obs: dict[str, Any]) -> np.ndarray:
-    """The trainee's symbolic view: MiniGrid's egocentric partial view ``obs["image"]`` divided by 10, flat, then
-    the direction one-hot (4), as a ``float32`` vector in [0, 1].
+def minigrid_symbolic_view(obs: dict[str, Any], encoding: str = "scaled") -> np.ndarray:
+    """The trainee's symbolic view: MiniGrid's egocentric partial view ``obs["image"]``, each cell encoded as
+    ``encoding`` says (:func:`encode_minigrid_cells`), then the direction one-hot (4), as a ``float32`` vector in
+    [0, 1].
 
-    Cells MiniGrid marks unseen (behind walls or closed doors) are zeros; the carried object is drawn at the
-    agent's cell of the view, as MiniGrid draws it.
+    Cells MiniGrid marks unseen (behind walls or closed doors) are MiniGrid's "unseen" encoding (zeros when
+    scaled); the carried object is drawn at the agent's cell of the view, as MiniGrid draws it.
 
     :param obs: an observation of a MiniGrid env (keys ``"image"`` and ``"direction"``)
-    :return: the view, of length ``agent_view_size**2 * 3 + 4``
+    :param encoding: ``"scaled"`` or ``"one_hot"``
+    :return: the view, of length ``agent_view_size**2 * cell + 4`` (cell: :func:`minigrid_cell_size`)
     """
     direction = np.zeros(_NUM_DIRECTIONS, dtype=np.float32)
     direction[int(obs["direction"])] = 1.0
-    return np.concatenate([obs["image"].astype(np.float32).ravel() / _MINIGRID_ENCODING_SCALE, direction])
+    return np.concatenate([encode_minigrid_cells(obs["image"], encoding), direction])
 
 
 class MiniGridPrivileged(_PrivilegedDictWrapper):
@@ -445,6 +499,8 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
     :param state_frame: the frame of the state's grid, ``"egocentric"`` (centred on the agent and turned with it,
         as the view is) or ``"absolute"`` (the grid as MiniGrid stores it); see :func:`minigrid_state` for why the
         egocentric one is the default
+    :param encoding: how the state and the symbolic view encode each cell, ``"scaled"`` (MiniGrid's integers
+        divided by 10) or ``"one_hot"``; see :func:`encode_minigrid_cells` for when the second is needed
     """
 
     def __init__(
@@ -456,6 +512,7 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         observation_keys: Sequence[str] | None = None,
         n_stack: int = 1,
         state_frame: str = "egocentric",
+        encoding: str = "scaled",
     ) -> None:
         import_minigrid()
         from minigrid.minigrid_env import MiniGridEnv
@@ -471,6 +528,8 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         if state_frame not in MINIGRID_STATE_FRAMES:
             raise ValueError(f"state_frame must be one of {MINIGRID_STATE_FRAMES}, got {state_frame!r}")
         self.state_frame = state_frame
+        _check_encoding(encoding)
+        self.encoding = encoding
         if isinstance(tile_size, bool) or not isinstance(tile_size, (int, np.integer)) or tile_size < 1:
             raise ValueError(f"tile_size must be a positive integer (pixels per cell), got {tile_size!r}")
         view_size = int(env.unwrapped.agent_view_size)
@@ -492,14 +551,15 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
 
         grid = env.unwrapped.grid
         rows, columns = _minigrid_state_grid_shape(grid.width, grid.height, state_frame)
-        state_size = rows * columns * 3 + _NUM_DIRECTIONS + _CARRIED_SIZE
+        cell_size = minigrid_cell_size(encoding)
+        state_size = (rows * columns + 1) * cell_size + _NUM_DIRECTIONS
         state_space = spaces.Box(0.0, 1.0, (state_size,), dtype=np.float32)
         if view == "rgb":
             env = RGBImgPartialObsWrapper(env, tile_size=self.tile_size)
             view_key, view_space = "image", env.observation_space["image"]
         else:
             view_key = "view"
-            view_space = spaces.Box(0.0, 1.0, (view_size * view_size * 3 + _NUM_DIRECTIONS,), dtype=np.float32)
+            view_space = spaces.Box(0.0, 1.0, (view_size * view_size * cell_size + _NUM_DIRECTIONS,), dtype=np.float32)
         super().__init__(
             env,
             state_space=state_space,
@@ -514,12 +574,12 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         self.action_space = spaces.Discrete(len(self.actions))
 
     def _state(self, obs: Any) -> np.ndarray:
-        return minigrid_state(self.env.unwrapped, self.state_frame)
+        return minigrid_state(self.env.unwrapped, self.state_frame, self.encoding)
 
     def _view(self, obs: dict[str, Any]) -> np.ndarray:
         if self.view == "rgb":
             return obs["image"]
-        return minigrid_symbolic_view(obs)
+        return minigrid_symbolic_view(obs, self.encoding)
 
     def _env_action(self, action: Any) -> int:
         index = int(action)

@@ -5,6 +5,7 @@ What the trainee's keys may contain is checked against independent references: M
 velocities, and edits of the world outside the agent's view that must leave the view unchanged.
 """
 
+import itertools
 import subprocess
 import sys
 import warnings
@@ -21,12 +22,15 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from a2d_envs.external import EXTERNAL_IDS, RGB_TILE_SIZE, make_hidden_velocity, make_minigrid
 from a2d_envs.wrappers import (
     DOOR_KEY_ACTIONS,
+    MINIGRID_STATE_FRAMES,
     NAVIGATION_ACTIONS,
     HiddenVelocity,
     MiniGridPrivileged,
     PrivilegedObservation,
     _PrivilegedDictWrapper,
+    encode_minigrid_cells,
     import_minigrid,
+    minigrid_cell_size,
     minigrid_state,
 )
 
@@ -59,9 +63,11 @@ SPEC: dict[str, tuple[str, dict[str, tuple[tuple[int, ...], Any]], spaces.Space]
         spaces.Discrete(3),
     ),
     MEMORY: ("view", {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((4 * 31,), np.float32)}, spaces.Discrete(3)),
+    # The grid as MiniGrid stores it (7 x 7) and the carried object, 21 one-hot values per cell (11 types, 6
+    # colours, 4 states), and the direction
     MEMORY_ONE_FRAME: (
         "view",
-        {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((31,), np.float32)},
+        {"state": (((7 * 7 + 1) * 21 + 4,), np.float32), "view": ((9 * 21 + 4,), np.float32)},
         spaces.Discrete(3),
     ),
     CARTPOLE: ("view", {"state": ((4,), np.float32), "view": ((4 * 2,), np.float32)}, spaces.Discrete(2)),
@@ -398,6 +404,71 @@ def test_minigrid_state_frame_is_checked():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="frame must be one of"):
         minigrid_state(env.unwrapped, frame="up")
+
+
+def _decode_one_hot(values: np.ndarray) -> np.ndarray:
+    """MiniGrid's integer encodings (rows of type, colour, state) of one-hot cells; every block must be one-hot."""
+    from minigrid.core.constants import COLOR_TO_IDX, OBJECT_TO_IDX
+
+    bounds = np.cumsum([0, len(OBJECT_TO_IDX), len(COLOR_TO_IDX), 4])
+    cells = values.reshape(-1, minigrid_cell_size("one_hot"))
+    decoded = []
+    for start, stop in itertools.pairwise(bounds):
+        block = cells[:, start:stop]
+        np.testing.assert_array_equal(block.sum(axis=1), 1.0)
+        decoded.append(block.argmax(axis=1))
+    return np.stack(decoded, axis=1)
+
+
+@pytest.mark.parametrize("frame", MINIGRID_STATE_FRAMES)
+@pytest.mark.parametrize("env_id", (MEMORY_ONE_FRAME, DOOR_KEY))
+def test_minigrid_one_hot_encoding_holds_the_scaled_one(env_id, frame):
+    # The one-hot state and view hold exactly MiniGrid's integers (the scaled encoding's, times 10), cell by cell,
+    # the direction and the carried object included, along a random walk (DoorKey's picks the key up)
+    pytest.importorskip("minigrid")
+    from minigrid.core.constants import COLOR_TO_IDX, OBJECT_TO_IDX
+
+    cell = minigrid_cell_size("one_hot")
+    assert cell == len(OBJECT_TO_IDX) + len(COLOR_TO_IDX) + 4  # states: open, closed, locked; the agent's 4 directions
+    scaled = make(env_id, state_frame=frame, encoding="scaled")
+    one_hot = make(env_id, state_frame=frame, encoding="one_hot")
+    n_cells = (scaled.observation_space["state"].shape[0] - 7) // 3
+    assert one_hot.observation_space["state"].shape == ((n_cells + 1) * cell + 4,)
+    assert one_hot.observation_space["view"].shape == (9 * cell + 4,)
+    obs_scaled, _ = scaled.reset(seed=1)
+    obs_one_hot, _ = one_hot.reset(seed=1)
+    rng = np.random.default_rng(1)
+    carried = 0
+    for _ in range(1500):
+        state_scaled, state_one_hot = obs_scaled["state"], obs_one_hot["state"]
+        grid = np.rint(state_scaled[: n_cells * 3] * 10).reshape(-1, 3)
+        np.testing.assert_array_equal(_decode_one_hot(state_one_hot[: n_cells * cell]), grid)
+        np.testing.assert_array_equal(state_one_hot[n_cells * cell : n_cells * cell + 4], state_scaled[-7:-3])
+        if one_hot.unwrapped.carrying is None:
+            np.testing.assert_array_equal(state_one_hot[-cell:], 0.0)
+        else:
+            carried += 1
+            expected = np.rint(state_scaled[-3:] * 10).reshape(1, 3)
+            np.testing.assert_array_equal(_decode_one_hot(state_one_hot[-cell:]), expected)
+        view = np.rint(obs_scaled["view"][:-4] * 10).reshape(-1, 3)
+        np.testing.assert_array_equal(_decode_one_hot(obs_one_hot["view"][:-4]), view)
+        np.testing.assert_array_equal(obs_one_hot["view"][-4:], obs_scaled["view"][-4:])
+        action = int(rng.integers(scaled.action_space.n))
+        obs_scaled, _, terminated, truncated, _ = scaled.step(action)
+        obs_one_hot, *_ = one_hot.step(action)
+        if terminated or truncated:
+            episode_seed = int(rng.integers(1000))
+            obs_scaled, _ = scaled.reset(seed=episode_seed)
+            obs_one_hot, _ = one_hot.reset(seed=episode_seed)
+    assert carried > 0 or env_id != DOOR_KEY
+
+
+def test_minigrid_encoding_is_checked():
+    pytest.importorskip("minigrid")
+    with pytest.raises(ValueError, match="encoding must be one of"):
+        make(LAVA_GAP, encoding="binary")
+    with pytest.raises(ValueError, match="encoding must be one of"):
+        encode_minigrid_cells(np.zeros((2, 3), dtype=np.uint8), encoding="onehot")
 
 
 def test_door_key_state_holds_the_carried_key():
