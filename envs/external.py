@@ -105,6 +105,99 @@ def make_hidden_velocity(
     return HiddenVelocity(env, position_indices=position_indices, n_stack=n_stack, observation_keys=observation_keys)
 
 
+def minigrid_memory_optima(size: int = 7, agent_view_size: int = 3) -> dict[str, float]:
+    """Expected returns of MiniGrid's Memory (``MiniGrid-MemoryS<size>-v0``, fixed hallway) for three agents.
+
+    The agent starts in the hallway's row at a uniform cell of the start room and hallway, facing the junction; one
+    object is shown in the start room and the ends of the vertical hallway hold one object of each kind in random
+    order; stepping next to the matching one pays ``1 - 0.9 * steps / max_steps``, next to the other pays 0. The
+    walls and the start are the same for every layout, so shortest paths are found over (cell, direction) by
+    breadth-first search with MiniGrid's own moves and, for what the agent sees, its own ``agent_sees``:
+
+    - ``"MDP optimum"``: the shortest route to the matching end, as an agent that sees the whole grid takes it;
+    - ``"optimum with memory"``: an agent that sees only its view must first see the shown object and one end's
+      object (until it has, what it sees tells it nothing of which end matches, so its moves are the same in every
+      layout); the fewest steps to a place where it has seen both, plus the mean of the shortest routes from there
+      to either end, minimised over those places;
+    - ``"best memoryless"``: half the MDP optimum. Every route to an end enters the junction from the hallway,
+      facing the same way, where the view shows neither object, so an agent without memory chooses its end
+      independently of the shown object and succeeds half the time, at best by the shortest route.
+
+    :param size: the Memory id's size (7: ``MiniGrid-MemoryS7-v0``)
+    :param agent_view_size: the agent's view (as the wrapper's ``agent_view_size``)
+    :return: name -> expected return over starts and layouts, the optimum with memory first
+    """
+    import_minigrid()
+    env = gym.make(f"MiniGrid-MemoryS{size}-v0", agent_view_size=agent_view_size).unwrapped
+    env.reset(seed=0)
+    middle, end_x = env.height // 2, env.width - 2
+    shown, top, bottom = (1, middle - 1), (end_x, middle - 2), (end_x, middle + 2)
+    ends = ((end_x, middle - 1), (end_x, middle + 1))
+    steps_of = ((1, 0), (0, 1), (-1, 0), (0, -1))  # MiniGrid's directions 0..3
+
+    def moves(pose: tuple[int, int, int]) -> list[tuple[int, int, int]]:
+        x, y, direction = pose
+        ahead = (x + steps_of[direction][0], y + steps_of[direction][1])
+        cell = env.grid.get(*ahead)
+        forward = (*ahead, direction) if cell is None or cell.can_overlap() else pose
+        return [(x, y, (direction - 1) % 4), (x, y, (direction + 1) % 4), forward]
+
+    def sees(pose: tuple[int, int, int], cells: Sequence[tuple[int, int]]) -> bool:
+        env.agent_pos, env.agent_dir = np.array(pose[:2]), pose[2]
+        return any(env.agent_sees(*cell) for cell in cells)
+
+    def route(pose: tuple[int, int, int], end: tuple[int, int]) -> int:
+        # breadth-first: the fewest steps to `end` without stepping onto the other end (which ends the episode)
+        distance, frontier = {pose: 0}, [pose]
+        while frontier:
+            following = []
+            for current in frontier:
+                if current[:2] == end:
+                    return distance[current]
+                for nxt in moves(current):
+                    if nxt not in distance and (nxt[:2] == end or nxt[:2] not in ends):
+                        distance[nxt] = distance[current] + 1
+                        following.append(nxt)
+            frontier = following
+        raise RuntimeError(f"no route from {pose} to {end}")
+
+    def mean_route(pose: tuple[int, int, int]) -> float:
+        return 0.5 * (route(pose, ends[0]) + route(pose, ends[1]))
+
+    with_memory, mdp = [], []
+    for start_x in range(1, end_x):
+        start = (start_x, middle, 0)
+        mdp.append(mean_route(start))
+        # breadth-first over (pose, seen the shown object, seen an end's object)
+        first = (start, sees(start, [shown]), sees(start, [top, bottom]))
+        distance, frontier, best = {first: 0}, [first], float("inf")
+        while frontier:
+            following = []
+            for node in frontier:
+                pose, seen_shown, seen_end = node
+                if seen_shown and seen_end:
+                    best = min(best, distance[node] + mean_route(pose))
+                    continue
+                for nxt in moves(pose):
+                    if nxt[:2] in ends:
+                        continue
+                    key = (nxt, seen_shown or sees(nxt, [shown]), seen_end or sees(nxt, [top, bottom]))
+                    if key not in distance:
+                        distance[key] = distance[node] + 1
+                        following.append(key)
+            frontier = following
+        with_memory.append(best)
+
+    def expected_return(steps: list[float]) -> float:
+        return float(np.mean([1.0 - 0.9 * step / env.max_steps for step in steps]))
+
+    return {
+        "optimum with memory": expected_return(with_memory),
+        "best memoryless": 0.5 * expected_return(mdp),
+        "MDP optimum": expected_return(mdp),
+    }
+
+
 _MINIGRID = "a2d_envs.external:make_minigrid"
 _HIDDEN_VELOCITY = "a2d_envs.external:make_hidden_velocity"
 

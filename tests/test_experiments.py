@@ -413,6 +413,43 @@ def test_pretrained_encoder_regresses_state_and_stays_frozen(tmp_path):
     assert th.allclose(estimate, th.as_tensor(states[:8]), atol=0.3)
 
 
+def test_minigrid_memory_reference_returns_are_derived():
+    # The report's references are the breadth-first optima of a2d_envs, and the MDP optimum's routes, walked in
+    # MiniGrid's own env from every start and layout, pay what it says
+    pytest.importorskip("minigrid")
+    import gymnasium as gym
+
+    from a2d_envs.external import minigrid_memory_optima
+
+    optima = minigrid_memory_optima(7)
+    references = FAMILIES["memory"].envs["MemoryS7-View3"].reference_returns
+    assert list(references) == list(optima)
+    for name, value in optima.items():
+        assert references[name] == pytest.approx(value, abs=1e-12), name
+    assert references["best memoryless"] < references["optimum with memory"] < references["MDP optimum"]
+    env = gym.make("MiniGrid-MemoryS7-v0", agent_view_size=3).unwrapped
+    returns: dict[int, set[float]] = {}
+    for seed in range(200):
+        env.reset(seed=seed)
+        start_x, success_y = int(env.agent_pos[0]), env.success_pos[1]
+        reward, terminated = 0.0, False
+        while not terminated:
+            x, y = env.agent_pos
+            if x < env.success_pos[0]:
+                action = env.actions.forward  # along the hallway, facing the junction
+            elif env.agent_dir == 0:
+                action = env.actions.left if success_y < y else env.actions.right
+            else:
+                action = env.actions.forward
+            _, reward, terminated, _, _ = env.step(action)
+        returns.setdefault(start_x, set()).add(float(reward))
+    # Each start's route pays one return whatever the layout, and the starts are uniform over the 4 cells
+    assert sorted(returns) == [1, 2, 3, 4] and all(len(paid) == 1 for paid in returns.values())
+    assert min(min(paid) for paid in returns.values()) > 0.0  # every walk reached the matching end
+    mean = np.mean([paid.pop() for paid in returns.values()])
+    assert mean == pytest.approx(references["MDP optimum"], abs=1e-6)
+
+
 def test_memory_reference_returns_are_the_envs_own():
     from a2d_envs.gridworlds import TigerDoorMemoryEnv
 

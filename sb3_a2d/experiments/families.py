@@ -297,7 +297,20 @@ MEMORY = Family(
             reference_returns={"optimum with memory": 4.0, "best memoryless": -48.0, "MDP optimum": 12.0},
             target_tolerance=0.3,
         ),
-        "MemoryS7-View3": EnvConfig("a2d_envs/MiniGrid-MemoryS7-View3-v0", (0.0, 1.0), requires=_MINIGRID),
+        # The optima are a2d_envs.external.minigrid_memory_optima(7) (returns 1 - 0.9 * steps / 245 over the
+        # starts: 8.25 steps on average with memory, 4.5 for the MDP's shortest routes, half of that one's return
+        # without memory); 0.05 is 5 % of the return range
+        "MemoryS7-View3": EnvConfig(
+            "a2d_envs/MiniGrid-MemoryS7-View3-v0",
+            (0.0, 1.0),
+            requires=_MINIGRID,
+            reference_returns={
+                "optimum with memory": 1 - 0.9 * 8.25 / 245,
+                "best memoryless": 0.5 * (1 - 0.9 * 4.5 / 245),
+                "MDP optimum": 1 - 0.9 * 4.5 / 245,
+            },
+            target_tolerance=0.05,
+        ),
     },
     methods=_MEMORY_METHODS,
     groups={"all": tuple(_MEMORY_METHODS)},
