@@ -21,6 +21,7 @@ information alone needs an env that returns the view key only.
 This module imports Gymnasium and NumPy only; MiniGrid is imported when a :class:`MiniGridPrivileged` is built.
 """
 
+import functools
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any, SupportsFloat
@@ -345,6 +346,7 @@ def _check_encoding(encoding: str) -> None:
         raise ValueError(f"encoding must be one of {MINIGRID_ENCODINGS}, got {encoding!r}")
 
 
+@functools.cache
 def _one_hot_sizes() -> tuple[int, int, int]:
     """The one-hot blocks' sizes: MiniGrid's object types, its colours, and the states (up to 3: the agent's cell
     holds its direction there)."""
@@ -369,9 +371,9 @@ def minigrid_cell_size(encoding: str = "scaled") -> int:
 def encode_minigrid_cells(cells: np.ndarray, encoding: str = "scaled") -> np.ndarray:
     """MiniGrid's integer encodings of cells (object type, colour, state) as a flat ``float32`` vector in [0, 1].
 
-    - ``"scaled"``: each integer divided by 10, three values per cell. Objects then differ by a tenth of the range
-      (a key 0.5, a ball 0.6), which a network can tell apart where the difference decides little (lava from
-      floor) but learns slowly where a single object's identity decides the task (MiniGrid's Memory);
+    - ``"scaled"``: each integer divided by 10, three values per cell. Types differ by multiples of a tenth of the
+      range (an empty cell 0.1, lava 0.9, but a key 0.5 and a ball 0.6), and a network learns slowly from a difference
+      that small where one object's identity decides the task (MiniGrid's Memory: is it the key or the ball);
     - ``"one_hot"``: a one-hot block for the type, the colour and the state (:func:`minigrid_cell_size` values per
       cell), so that any two objects differ by as much as any other two.
 
