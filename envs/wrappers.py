@@ -356,6 +356,15 @@ def _one_hot_sizes() -> tuple[int, int, int]:
     return len(OBJECT_TO_IDX), len(COLOR_TO_IDX), max(len(STATE_TO_IDX), _NUM_DIRECTIONS)
 
 
+@functools.cache
+def _one_hot_tables() -> tuple[np.ndarray, ...]:
+    """One identity matrix per block, built once: row ``i`` is the one-hot of index ``i`` (read-only, shared)."""
+    tables = tuple(np.eye(size, dtype=np.float32) for size in _one_hot_sizes())
+    for table in tables:
+        table.flags.writeable = False
+    return tables
+
+
 def minigrid_cell_size(encoding: str = "scaled") -> int:
     """The number of values :func:`encode_minigrid_cells` gives each cell.
 
@@ -386,7 +395,7 @@ def encode_minigrid_cells(cells: np.ndarray, encoding: str = "scaled") -> np.nda
     if encoding == "scaled":
         return cells.astype(np.float32).ravel() / _MINIGRID_ENCODING_SCALE
     flat = cells.reshape(-1, 3).astype(np.int64)
-    blocks = [np.eye(size, dtype=np.float32)[flat[:, channel]] for channel, size in enumerate(_one_hot_sizes())]
+    blocks = [table[flat[:, channel]] for channel, table in enumerate(_one_hot_tables())]
     return np.concatenate(blocks, axis=1).ravel()
 
 
