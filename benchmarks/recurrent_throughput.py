@@ -5,13 +5,17 @@ Both are built from the package's rl-zoo entries for the env (``zoo_configs/recu
 ``--steps`` env steps (updates included), one after the other in this process. RecurrentPPO reads only the
 trainee's view; RecurrentA2D also runs its feed-forward expert, the trainee's recurrent value fit and the
 projection over the imitation buffer's sequences. Timings compare only within one run on an otherwise idle
-machine.
+machine; the load average is printed after each pair.
 
-    python benchmarks/recurrent_throughput.py --env a2d_envs/TigerDoorMemory-v0 --steps 6144
+    python benchmarks/recurrent_throughput.py --env a2d_envs/TigerDoorMemory-v0 a2d_envs/MiniGrid-MemoryS7-View3-v0 \\
+        --write results/benchmarks/recurrent_throughput.txt
 """
 
 import argparse
+import os
+import subprocess
 import time
+from pathlib import Path
 
 import rl_zoo3
 import torch as th
@@ -30,20 +34,36 @@ def steps_per_second(algo: str, env_id: str, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
+def load_line() -> str:
+    return "load average " + ", ".join(f"{value:.2f}" for value in os.getloadavg()) + f" on {os.cpu_count()} cores"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--env", default="a2d_envs/TigerDoorMemory-v0", help="an id with entries for both")
+    parser.add_argument("--env", nargs="+", default=["a2d_envs/TigerDoorMemory-v0"], help="ids with entries for both")
     parser.add_argument("--steps", type=int, default=6144)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--write", type=Path, default=None, help="also write the printed lines to this file")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
     register_zoo_algorithms()
-    recurrent_ppo = steps_per_second("ppo_lstm", args.env, args.steps)
-    recurrent_a2d = steps_per_second("recurrent_a2d", args.env, args.steps)
-    print(f"{args.env}, {args.steps} env steps, {args.threads} torch thread(s):")
-    print(f"  RecurrentPPO: {recurrent_ppo:8.1f} env steps/s")
-    print(f"  RecurrentA2D: {recurrent_a2d:8.1f} env steps/s")
-    print(f"  RecurrentA2D / RecurrentPPO: {recurrent_a2d / recurrent_ppo:.2f}")
+    lines: list[str] = []
+
+    def say(line: str) -> None:
+        print(line, flush=True)
+        lines.append(line)
+
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    say(f"commit {commit or 'unknown'}, torch {th.__version__}, {args.steps} timed env steps per model, "
+        f"{args.threads} torch thread(s)")  # fmt: skip
+    for env_id in args.env:
+        recurrent_ppo = steps_per_second("ppo_lstm", env_id, args.steps)
+        recurrent_a2d = steps_per_second("recurrent_a2d", env_id, args.steps)
+        say(f"{env_id}: RecurrentPPO {recurrent_ppo:7.1f}, RecurrentA2D {recurrent_a2d:7.1f} env-steps/s, "
+            f"ratio RecurrentA2D / RecurrentPPO = {recurrent_a2d / recurrent_ppo:.2f} ({load_line()})")  # fmt: skip
+    if args.write is not None:
+        args.write.parent.mkdir(parents=True, exist_ok=True)
+        args.write.write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":

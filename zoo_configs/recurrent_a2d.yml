@@ -53,6 +53,10 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
 # corridor. As the external suite's entries (a2d.yml): the keys, the rollout shape and the budget; the expert
 # reads the trainee's view too (the constructor's default). Each minibatch of the projection holds sequences of
 # up to imitation_sequence_length steps, which span the walk from the object to the choice.
+# - 8 passes over the imitation buffer per iteration instead of 2: the trainee learns what to keep in its LSTM
+#   from the projection alone, and the expert's choice at the corridor's end, the one label that depends on the
+#   object seen at the start, is a few of each pass's steps. AIL (LSTM), which learns only by this projection,
+#   gets the same passes.
 a2d_envs/MiniGrid-MemoryS7-View3-v0:
   n_timesteps: !!float 3e5
   policy: MultiInputLstmPolicy
@@ -62,3 +66,4 @@ a2d_envs/MiniGrid-MemoryS7-View3-v0:
   trainee_keys: [view]
   n_envs: 8
   n_steps: 256
+  imitation_epochs: 8
