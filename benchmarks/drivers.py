@@ -7,10 +7,14 @@ Usage::
 Each driver (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver`` from ``a2d_envs.driving``) drives
 ``--episodes`` episodes with seeds 0, 1, ... of each env id (continuous and discrete actions), the child drawn as
 in training (present in about half of them). The env is made with the ``"state"`` key only: the drivers read
-nothing else and skipping the image changes nothing but the speed. Reported per (env, driver): the mean episode
+nothing else and skipping the image changes nothing but the speed. In the scenario with a glimpse
+(``OccludedPedestrianGlimpse*``) two drivers that decide from the image drive as well: ``ReactiveDriver``, which
+stops only while it sees the child (the behaviour of a policy without memory), and ``RememberingDriver``, which
+stops once it has seen it until it has crossed (one of memory); their rows bound what a trainee with and
+without memory can reach there. Reported per (env, driver): the mean episode
 return over all episodes and over the child / empty episodes, the share of child episodes that end in a child
 collision, the share of episodes that reach the end of the route, and the mean share of waypoints collected.
-The table is printed as Markdown and the rows are written as JSON.
+The table is printed as Markdown and the rows are written as JSON, each with its provenance (commit, versions).
 """
 
 import argparse
@@ -21,17 +25,21 @@ import gymnasium as gym
 import numpy as np
 
 import a2d_envs
-from a2d_envs.driving import CarelessDriver, CautiousDriver, PrivilegedDriver
+from a2d_envs.driving import CarelessDriver, CautiousDriver, PrivilegedDriver, ReactiveDriver, RememberingDriver
+from sb3_a2d.experiments.provenance import provenance
 
 DRIVERS = (PrivilegedDriver, CautiousDriver, CarelessDriver)
+#: The drivers of the scenario with a glimpse: the image-reading ones as well
+GLIMPSE_DRIVERS = (*DRIVERS, ReactiveDriver, RememberingDriver)
+GLIMPSE_IDS = tuple(env_id for env_id, entry in a2d_envs.MEMORY_IDS.items() if entry.startswith("a2d_envs.driving:"))
 
 
 def drive(env: gym.Env, driver, seed: int) -> dict:
     """One episode; its return, length and final ``info``."""
     obs, info = env.reset(seed=seed)
-    episode_return, steps = 0.0, 0
+    episode_return, steps, memory = 0.0, 0, None
     while True:
-        action, _ = driver.predict(obs, deterministic=True)
+        action, memory = driver.predict(obs, memory, deterministic=True)  # RememberingDriver's memory in `memory`
         obs, reward, terminated, truncated, info = env.step(action)
         episode_return += float(reward)
         steps += 1
@@ -40,7 +48,8 @@ def drive(env: gym.Env, driver, seed: int) -> dict:
 
 
 def evaluate(env_id: str, driver_class: type, episodes: int) -> dict:
-    env = gym.make(env_id, observation_keys=("state",))
+    reads_image = issubclass(driver_class, ReactiveDriver)
+    env = gym.make(env_id, observation_keys=("state", "image") if reads_image else ("state",))
     driver = driver_class(env)
     runs = [drive(env, driver, seed) for seed in range(episodes)]
     child = [run for run in runs if run["child_present"]]
@@ -67,6 +76,9 @@ def main() -> None:
     args = parser.parse_args()
 
     rows = [evaluate(env_id, driver, args.episodes) for env_id in a2d_envs.DRIVING_IDS for driver in DRIVERS]
+    rows += [evaluate(env_id, driver, args.episodes) for env_id in GLIMPSE_IDS for driver in GLIMPSE_DRIVERS]
+    recorded = provenance(["highway-env"])
+    rows = [{**row, "provenance": recorded} for row in rows]
     print(
         "| env | driver | return | return (child) | return (no child) | child collisions | routes completed "
         "| waypoints |"
