@@ -6,15 +6,19 @@ Usage::
 
 Each driver (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver`` from ``a2d_envs.driving``) drives
 ``--episodes`` episodes with seeds 0, 1, ... of each env id (continuous and discrete actions), the child drawn as
-in training (present in about half of them). The env is made with the ``"state"`` key only: the drivers read
-nothing else and skipping the image changes nothing but the speed. In the scenario with a glimpse
-(``OccludedPedestrianGlimpse*``) two drivers that decide from the image drive as well: ``ReactiveDriver``, which
-stops only while it sees the child (the behaviour of a policy without memory), and ``RememberingDriver``, which
-stops once it has seen it until it has crossed (one of memory); their rows bound what a trainee with and
-without memory can reach there. Reported per (env, driver): the mean episode
-return over all episodes and over the child / empty episodes, the share of child episodes that end in a child
-collision, the share of episodes that reach the end of the route, and the mean share of waypoints collected.
-The table is printed as Markdown and the rows are written as JSON, each with its provenance (commit, versions).
+in training (present in about half of them). The env is made with the ``"state"`` key only: these drivers read
+nothing else and skipping the image changes nothing but the speed.
+
+In the scenario with a glimpse (``OccludedPedestrianGlimpse*``) two drivers that decide from the image drive as
+well, with the ``"image"`` key added: ``ReactiveDriver``, which stops only while it sees the child (how a policy
+without memory reacts), and ``RememberingDriver``, which stops once it has seen the child until it has crossed.
+``RememberingDriver``'s return is one that a trainee with memory can reach there; the cautious driver's, which
+needs no memory, one that a trainee without memory can.
+
+Reported per (env, driver): the mean episode return over all episodes and over the child / empty episodes, the
+share of child episodes that end in a child collision, the share of episodes that reach the end of the route, and
+the mean share of waypoints collected. The table is printed as Markdown and the rows are written as JSON, each with
+its provenance (commit, versions).
 """
 
 import argparse
