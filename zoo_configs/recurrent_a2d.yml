@@ -54,8 +54,8 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
 # reads the trainee's view too (the constructor's default). Each minibatch of the projection holds sequences of
 # up to imitation_sequence_length steps, which span the walk from the object to the choice.
 # - 8 passes over the imitation buffer per iteration instead of 2: the trainee learns what to keep in its LSTM
-#   from the projection alone, and the expert's choice at the corridor's end, the one label that depends on the
-#   object seen at the start, is a few of each pass's steps. AIL (LSTM), which learns only by this projection,
+#   from the projection alone, and the expert's turn at the corridor's end, the only labels that depend on the
+#   object seen at the start, are a few of each pass's steps. AIL (LSTM), which learns only by this projection,
 #   gets the same passes.
 a2d_envs/MiniGrid-MemoryS7-View3-v0:
   n_timesteps: !!float 3e5
