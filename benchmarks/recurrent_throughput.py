@@ -13,7 +13,6 @@ machine; the load average is printed after each pair.
 
 import argparse
 import os
-import subprocess
 import time
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import rl_zoo3
 import torch as th
 
 import a2d_envs  # noqa: F401
+from sb3_a2d.experiments.provenance import git_state
 from sb3_a2d.zoo import load_zoo_config, register_zoo_algorithms
 
 
@@ -53,8 +53,9 @@ def main() -> None:
         print(line, flush=True)
         lines.append(line)
 
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    say(f"commit {commit or 'unknown'}, torch {th.__version__}, {args.steps} timed env steps per model, "
+    git = git_state()
+    commit = (git["git_commit"] or "unknown")[:7] + (" (with uncommitted changes)" if git["git_dirty"] else "")
+    say(f"commit {commit}, torch {th.__version__}, {args.steps} timed env steps per model, "
         f"{args.threads} torch thread(s)")  # fmt: skip
     for env_id in args.env:
         recurrent_ppo = steps_per_second("ppo_lstm", env_id, args.steps)
