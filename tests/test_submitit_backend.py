@@ -2,6 +2,7 @@
 as a SLURM job would be) and of its debug executor (this process), resumable and recorded as the local backend's."""
 
 import json
+import signal
 import time
 
 import pytest
@@ -70,12 +71,25 @@ def test_backend_options():
         make_backend(1, "ray")
 
 
-def test_cancel_stops_running_jobs(tmp_path):
-    """A cut-short command cancels its jobs (the next command redoes their attempts)."""
+@pytest.fixture(params=["sigint handled", "sigint ignored"])
+def sigint_disposition(request):
+    """The command's SIGINT as in a terminal, or ignored as a POSIX shell sets it for a command started with ``&``
+    (which its children inherit)."""
+    previous = signal.getsignal(signal.SIGINT)
+    if request.param == "sigint ignored":
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    yield request.param
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_cancel_stops_running_jobs(tmp_path, sigint_disposition):
+    """A cut-short command cancels its jobs (the next command redoes their attempts), however it was started."""
     backend = SubmititBackend(tmp_path / "jobs", workers=1, cluster="local")
     start = time.monotonic()
     job = backend.submit(time.sleep, 60)
     time.sleep(1.0)
+    # The command's own disposition is left as it was
+    assert (signal.getsignal(signal.SIGINT) is signal.SIG_IGN) == (sigint_disposition == "sigint ignored")
     backend.close(cancel=True)
     while not job.done() and time.monotonic() - start < 20:
         time.sleep(0.2)

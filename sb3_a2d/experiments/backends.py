@@ -15,6 +15,7 @@ back the progress reports that runs send through :func:`report_progress`. Three 
   command started again waits for the runs still held by jobs instead of training them twice.
 """
 
+import contextlib
 import ctypes
 import ctypes.util
 import multiprocessing
@@ -24,7 +25,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any, Protocol
 
@@ -181,6 +182,27 @@ class LocalProcessBackend:
         self._queue.join_thread()
 
 
+@contextlib.contextmanager
+def _sigint_not_ignored() -> Iterator[None]:
+    """Processes started inside do not inherit an ignored ``SIGINT``.
+
+    submitit cancels a local job with ``SIGINT``, and an ignored disposition survives ``exec``: a command started
+    with ``&`` from a script (a POSIX shell ignores ``SIGINT`` there) would start jobs that nothing can cancel. A
+    handled signal is reset to its default in the new process, so for the time of the block this one handles it,
+    by doing nothing (it still ignores it in effect); its own disposition is restored after.
+    """
+    ignored = (
+        threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    )
+    if ignored:
+        signal.signal(signal.SIGINT, lambda signum, frame: None)
+    try:
+        yield
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class SubmititBackend:
     """Every call a submitit job, at most ``workers`` queued or running at once.
 
@@ -209,7 +231,8 @@ class SubmititBackend:
         self._jobs: list[Any] = []
 
     def submit(self, function: Callable[..., Any], *args: Any) -> Any:
-        job = self.executor.submit(function, *args)
+        with _sigint_not_ignored():
+            job = self.executor.submit(function, *args)
         self._jobs.append(job)
         return job
 
