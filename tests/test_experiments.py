@@ -22,6 +22,7 @@ from sb3_a2d.experiments.gridworld import main as gridworld_main
 from sb3_a2d.experiments.plots import paper_claim, read_runs
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
 from sb3_a2d.experiments.provenance import jsonable
+from sb3_a2d.experiments.report import driving_table
 from sb3_a2d.experiments.runner import (
     PROGRESS_COLUMNS,
     RunSpec,
@@ -340,6 +341,41 @@ def test_external_report_table(tmp_path, monkeypatch):
         # The aggregate, normalised by CartPole's return range (0, 500): A2D's IQM over 3 runs is the middle one
         assert (tmp_path / "report" / "external_aggregate.png").is_file()
         assert "| A2D | 0.90 |" in table and "| PPO (view) | 0.30 |" in table
+
+
+def test_driving_table_shows_the_reference_drivers_and_the_seeds_within_reach():
+    family, env = FAMILIES["memory_driving"], "OccludedPedestrianGlimpseDiscrete"
+    config = family.envs[env]
+    assert config.reference_drivers[0] == "RememberingDriver" and config.target_tolerance == 5.0
+
+    def run(deterministic_return):
+        metrics = {"return": deterministic_return, "waypoints_pct": 100.0, "child_collision_pct": 0.0,
+                   "route_completion_pct": 100.0}  # fmt: skip
+        return {"result": {"driving": {"deterministic": metrics, "stochastic": metrics}}}
+
+    groups = {"recurrent_a2d": [run(45.0), run(42.0), run(48.0)], "a2d": [run(39.0)]}
+    provenance = {"git_commit": "0123456789abcdef"}
+    drivers = [
+        {"env": config.env_id, "driver": "RememberingDriver", "episodes": 400, "return": 48.0,
+         "child_collision_rate": 0.0, "provenance": provenance},
+        {"env": config.env_id, "driver": "ReactiveDriver", "episodes": 400, "return": 18.0,
+         "child_collision_rate": 1.0, "provenance": provenance},
+        # Another id's row is not this env's reference
+        {"env": "a2d_envs/OccludedPedestrianGlimpse-v0", "driver": "CautiousDriver", "episodes": 400,
+         "return": 40.0, "child_collision_rate": 0.0, "provenance": provenance},
+    ]  # fmt: skip
+    table = "\n".join(driving_table(family, env, groups, drivers))
+    assert (
+        "Hand-coded drivers (`benchmarks/drivers.py`, 400 episodes, commit 0123456): RememberingDriver 48.0 "
+        "(0 % child collisions); ReactiveDriver 18.0 (100 % child collisions)." in table
+    )
+    # Within 5 of the remembering driver's 48: 45 and 48, not 42
+    assert "| return ≥ RememberingDriver − 5 | stale runs |" in table
+    assert "| A2D (LSTM) | 3 | 45.0 [43.5, 46.5] |" in table and "| 2/3 | — |" in table
+    assert "| A2D (feed-forward) | 1 | 39.0 [39.0, 39.0] |" in table and "| 0/1 | — |" in table
+    # Without the drivers' file the table says where their scores come from, and has no target column
+    bare = "\n".join(driving_table(family, env, groups))
+    assert "`python benchmarks/drivers.py` measures them" in bare and "RememberingDriver −" not in bare
 
 
 def test_clone_fits_a_rule():

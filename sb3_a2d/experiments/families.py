@@ -54,6 +54,8 @@ class EnvConfig:
     :param reference_returns: Returns the report compares the methods with (name -> episode return, e.g. the
         optimum with memory), the first one the target; each is the env's own, derived and tested in ``a2d_envs``
     :param target_tolerance: A run reaches the target when its final return is at least the target minus this
+    :param reference_drivers: Hand-coded drivers of a driving id (``a2d_envs.driving``) whose scores, as
+        ``benchmarks/drivers.py`` measures them, the report shows beside the methods', the first one the target
     """
 
     env_id: str
@@ -62,6 +64,7 @@ class EnvConfig:
     requires: tuple[str, ...] = ()
     reference_returns: dict[str, float] = field(default_factory=dict)
     target_tolerance: float = 0.0
+    reference_drivers: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -331,8 +334,15 @@ MEMORY = Family(
 MEMORY_DRIVING = Family(
     name="memory_driving",
     envs={
+        # The optimum with memory is not known: the driver that remembers the glimpse is the target, the one that
+        # always slows near the truck the best known without memory. 5 is 5 % of the returns' span from a
+        # collision at the start (minus the collision penalty) to the route driven at the speed limit (50)
         "OccludedPedestrianGlimpseDiscrete": EnvConfig(
-            "a2d_envs/OccludedPedestrianGlimpseDiscrete-v0", key_map={"view": "image"}, requires=_HIGHWAY
+            "a2d_envs/OccludedPedestrianGlimpseDiscrete-v0",
+            key_map={"view": "image"},
+            requires=_HIGHWAY,
+            reference_drivers=("RememberingDriver", "CautiousDriver", "ReactiveDriver", "PrivilegedDriver"),
+            target_tolerance=5.0,
         ),
     },
     methods=_MEMORY_METHODS,

@@ -11,6 +11,7 @@ is stale too.
 
 import argparse
 import hashlib
+import json
 import warnings
 from collections import defaultdict
 from collections.abc import Sequence
@@ -20,12 +21,14 @@ from typing import Any
 import numpy as np
 
 from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.families import FAMILIES, Family
+from sb3_a2d.experiments.families import FAMILIES, EnvConfig, Family
 
 #: Stale runs listed by name in the refusal (the rest are counted)
 LISTED_STALE = 20
 #: The share of the best final return a method must reach (interactions-to-target column)
 TARGET_SHARE = 0.9
+#: Where ``benchmarks/drivers.py`` writes the hand-coded drivers' scores (the report's ``--drivers`` default)
+DRIVERS_FILE = Path("results") / "benchmarks" / "drivers.json"
 
 
 def method_of(folder: str) -> str:
@@ -232,28 +235,71 @@ DRIVING_COLUMNS = (
 )
 
 
-def driving_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
-    """The Markdown table of one driving variant: the paper's metrics, median [25 %, 75 %] over seeds."""
+def reference_driver_lines(config: EnvConfig, drivers: Sequence[dict[str, Any]]) -> tuple[list[str], float | None]:
+    """The sentence naming the env's reference drivers' scores, and the target return (the first driver's), from
+    the rows ``benchmarks/drivers.py`` writes (``None`` where the first driver has no row for the env)."""
+    if not config.reference_drivers:
+        return [], None
+    rows = {row["driver"]: row for row in drivers if row.get("env") == config.env_id}
+    found = [name for name in config.reference_drivers if name in rows]
+    if not found:
+        return [
+            f"No scores of the hand-coded drivers ({', '.join(config.reference_drivers)}) for this id: "
+            f"`python benchmarks/drivers.py` measures them (`{DRIVERS_FILE}`).",
+            "",
+        ], None
+    commits = sorted({str(rows[name].get("provenance", {}).get("git_commit", "unknown"))[:7] for name in found})
+    named = "; ".join(
+        f"{name} {rows[name]['return']:.1f} ({100 * rows[name]['child_collision_rate']:.0f} % child collisions)"
+        for name in found
+    )
     lines = [
-        f"## {env} (`{family.envs[env].env_id}`)",
+        f"Hand-coded drivers (`benchmarks/drivers.py`, {rows[found[0]]['episodes']} episodes, commit "
+        f"{', '.join(commits)}): {named}.",
         "",
-        "| method | seeds | " + " | ".join(title for _, _, title in DRIVING_COLUMNS) + " | stale runs |",
-        "|---|---|" + "---|" * len(DRIVING_COLUMNS) + "---|",
+    ]
+    first = config.reference_drivers[0]
+    return lines, (float(rows[first]["return"]) if first in rows else None)
+
+
+def driving_table(
+    family: Family, env: str, groups: dict[str, list[dict[str, Any]]], drivers: Sequence[dict[str, Any]] = ()
+) -> list[str]:
+    """The Markdown table of one driving variant: the paper's metrics, median [25 %, 75 %] over seeds, and where
+    the env names reference drivers, their scores (``drivers``: the rows of ``benchmarks/drivers.py``) and how
+    many seeds' deterministic return comes within the env's tolerance of the first one's."""
+    config = family.envs[env]
+    reference_lines, target = reference_driver_lines(config, drivers)
+    goal_title = (
+        f" | return ≥ {config.reference_drivers[0]} − {config.target_tolerance:g}" if target is not None else ""
+    )
+    lines = [
+        f"## {env} (`{config.env_id}`)",
+        "",
+        *reference_lines,
+        "| method | seeds | " + " | ".join(title for _, _, title in DRIVING_COLUMNS) + f"{goal_title} | stale runs |",
+        "|---|---|" + "---|" * len(DRIVING_COLUMNS) + ("---|" if target is not None else "") + "---|",
     ]
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run["result"] for run in runs if run["result"] is not None and "driving" in run["result"]]
         cells = [
             quartiles([result["driving"][mode][key] for result in finished], 1) for mode, key, _ in DRIVING_COLUMNS
         ]
+        if target is not None:
+            returns = [result["driving"]["deterministic"]["return"] for result in finished]
+            cells.append(f"{sum(value >= target - config.target_tolerance for value in returns)}/{len(returns)}")
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | " + " | ".join(cells) + f" | {_stale_cell(runs)} |"
         )
     return [*lines, ""]
 
 
-def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, command: str) -> list[Path]:
+def write_suite_report(
+    family: Family, runs: list[dict[str, Any]], out: Path, command: str, drivers: Sequence[dict[str, Any]] = ()
+) -> list[Path]:
     """The table (``<suite>.md``) and one figure per env (``<suite>_<env>.png``) of the driving or external suite.
 
+    :param drivers: The hand-coded drivers' scores (rows of ``benchmarks/drivers.py``) the driving tables show
     :return: the files written
     """
     by_env: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
@@ -281,8 +327,10 @@ def write_suite_report(family: Family, runs: list[dict[str, Any]], out: Path, co
     files = []
     for env in sorted(by_env):
         groups = {folder: list(method_runs) for folder, method_runs in by_env[env].items()}
-        table = driving_table if family.final_evaluation == "driving" else external_table
-        lines += table(family, env, groups)
+        if family.final_evaluation == "driving":
+            lines += driving_table(family, env, groups, drivers)
+        else:
+            lines += external_table(family, env, groups)
         labels = {folder: _label(family, folder) for folder in groups}
         figure = plot_curves(env, groups, labels, out / f"{family.name}_{env}.png", family.envs[env].return_range)
         lines += [f"![{figure.stem}]({figure.name})", ""]
@@ -321,6 +369,13 @@ def report_parser() -> argparse.ArgumentParser:
         help="also draw runs still in progress (each curve ends with its shortest run)",
     )
     parser.add_argument("--allow-stale", action="store_true", help="report stale runs too, marked as such")
+    parser.add_argument(
+        "--drivers",
+        type=Path,
+        default=DRIVERS_FILE,
+        help=f"the hand-coded drivers' scores that driving tables show (default: {DRIVERS_FILE}, from "
+        "benchmarks/drivers.py; left out where the file is missing)",
+    )
     return parser
 
 
@@ -344,6 +399,7 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
 
         files = write_report(group_runs(runs), out, command)
     else:
-        files = write_suite_report(family, runs, out, command)
+        drivers = json.loads(args.drivers.read_text()) if args.drivers.is_file() else []
+        files = write_suite_report(family, runs, out, command, drivers)
     print(f"Wrote {', '.join(str(path) for path in files)}")
     return files
