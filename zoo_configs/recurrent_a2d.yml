@@ -11,10 +11,10 @@
 # so the expert does not read them; gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 are the paper's gridworld
 # values (episodes of up to 100 steps whose only rewards come at the end). A 64-unit LSTM holds the one bit of the
 # layout and where the agent has been.
-# - A fixed divergence weight of 1.0, as in the glimpse entry below. Until the trainee remembers, F cannot fall
-#   far below what forgetting the button costs it, and the expert must keep showing the layout-dependent choice
-#   that the trainee learns to remember from. An adapted weight holds F at target_divergence, below that cost,
-#   the expert near what the trainee does now, and the trainee at its memoryless gamble.
+# - A fixed divergence weight of 1.0. Until the trainee remembers, F cannot fall far below what forgetting the
+#   button costs it, and the expert must keep showing the layout-dependent choice that the trainee learns to
+#   remember from. An adapted weight holds F at target_divergence, below that cost, the expert near what the
+#   trainee does now, and the trainee at its memoryless gamble.
 # - 300k interactions, 100k more than the other gridworlds: the trainee learns to remember only once the expert
 #   has settled on the layout-dependent route, late in training. The memory suite's other methods get the same.
 a2d_envs/TigerDoorMemory-v0:
@@ -34,7 +34,12 @@ a2d_envs/TigerDoorMemory-v0:
 # The occluded pedestrian with a glimpse (highway-env; `pip install -e ".[driving]"`): the child shows itself for a
 # moment, hides, then runs out, and a driver that remembers the glimpse can stop in time. The expert reads the
 # privileged `state`, the trainee the 48x48 `image` through the small CNN (4-px patches, the child's size) into
-# its LSTM; the other settings are the driving entries' (a2d.yml), the divergence term's weight included.
+# its LSTM; the other settings are the driving entries' (a2d.yml), except for the divergence term.
+# - No divergence term (the paper's update, the constructor's default). The driving entries' weight keeps the
+#   expert of a feed-forward trainee from what that trainee cannot copy (speeding past the truck when no child is
+#   there). A trainee that remembers can tell the two cases apart (no glimpse, no child), and the term only holds
+#   the expert at what the trainee does now: an expert that drives like a trainee not yet remembering the glimpse
+#   does not brake for the child either, and shows the trainee nothing to remember.
 a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   n_timesteps: !!float 2e5
   policy: MultiInputLstmPolicy
@@ -46,7 +51,6 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   ent_coef: 0.01
   n_envs: 8
   n_steps: 128
-  expert_divergence_coef: 1.0
   policy_kwargs: "dict(trainee_kwargs=dict(lstm_hidden_size=64, features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor', features_extractor_kwargs=dict(patch_size=4)))"
 
 # MiniGrid's Memory (S7) with a 3x3 view: the object to match is seen at the start and must be remembered down the
