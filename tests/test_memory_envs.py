@@ -548,6 +548,24 @@ def test_child_is_seen_then_hidden_before_it_crosses(env_id):
 
 @needs_highway_env
 @pytest.mark.parametrize("env_id", GLIMPSE_IDS)
+def test_at_the_speed_limit_the_glimpse_fits_in_four_stacked_frames(env_id):
+    """For an ego at the speed limit, the child hides for fewer steps than 4 stacked frames span: at the defaults
+    the scenario tells a memory from a single frame, not from a stack of 4 (the memory suite's stacked baseline),
+    which still holds the glimpse when the child hides."""
+    from a2d_envs.driving import ReactiveDriver
+
+    env = make_glimpse(env_id)
+    driver = ReactiveDriver(env)
+    for seed in range(4):
+        steps = run_glimpse_episode(env, driver, seed, child=True)
+        first_seen = int(np.argmax(steps["in_sight"]))
+        hidden_again = first_seen + int(np.argmin(steps["in_sight"][first_seen:]))
+        seen_again = hidden_again + int(np.argmax(steps["in_sight"][hidden_again:]))
+        assert 0 < seen_again - hidden_again < 4
+
+
+@needs_highway_env
+@pytest.mark.parametrize("env_id", GLIMPSE_IDS)
 def test_image_differs_from_an_empty_road_only_where_the_child_is_in_sight(env_id):
     from a2d_envs.driving import CautiousDriver
     from tests.test_driving import eye_of, sight_blocked
