@@ -334,9 +334,10 @@ MEMORY = Family(
 MEMORY_DRIVING = Family(
     name="memory_driving",
     envs={
-        # The optimum with memory is not known: the driver that remembers the glimpse is the target, the one that
-        # always slows near the truck the best known without memory. 5 is 5 % of the returns' span from a
-        # collision at the start (minus the collision penalty) to the route driven at the speed limit (50)
+        # The optimum with memory is not known: the driver that remembers the glimpse is the target, beside the
+        # drivers without memory (one that slows near the truck in every episode, one that reacts to what it sees
+        # now). 5 is 5 % of the returns' span from a collision at the start (minus the collision penalty) to the
+        # route driven at the speed limit (50)
         "OccludedPedestrianGlimpseDiscrete": EnvConfig(
             "a2d_envs/OccludedPedestrianGlimpseDiscrete-v0",
             key_map={"view": "image"},
