@@ -11,10 +11,12 @@
 # so the expert does not read them; gamma 0.995, gae_lambda 0.9 and ent_coef 0.01 are the paper's gridworld
 # values (episodes of up to 100 steps whose only rewards come at the end). A 64-unit LSTM holds the one bit of the
 # layout and where the agent has been.
-# - A fixed divergence weight of 1.0. Until the trainee remembers, F cannot fall far below what forgetting the
-#   button costs it, and the expert must keep showing the layout-dependent choice that the trainee learns to
-#   remember from. An adapted weight holds F at target_divergence, below that cost, the expert near what the
-#   trainee does now, and the trainee at its memoryless gamble.
+# - A fixed divergence weight of 1.0. Without the term (the constructor's default) the expert learns the MDP's
+#   route, which never visits the button, and leaves the trainee nothing to remember. Until the trainee
+#   remembers, F cannot fall far below what forgetting the button costs it, and the expert must keep showing the
+#   layout-dependent choice that the trainee learns to remember from. An adapted weight holds F at
+#   target_divergence, below that cost, the expert near what the trainee does now, and the trainee at its
+#   memoryless gamble.
 # - 300k interactions, 100k more than the other gridworlds: the trainee learns to remember only once the expert
 #   has settled on the layout-dependent route, late in training. The memory suite's other methods get the same.
 a2d_envs/TigerDoorMemory-v0:
