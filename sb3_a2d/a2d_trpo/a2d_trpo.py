@@ -50,7 +50,13 @@ class A2DTRPO(A2DAlgorithm):
 
     :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
     :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
-    :param batch_size: Minibatch size of the value functions' updates
+    :param imitation_batch_size: Minibatch size of the projection step; larger than :class:`~sb3_a2d.A2D`'s (SB3's
+        PPO minibatch): the projection is a regression on D, and on a CPU a small minibatch costs much more per
+        sample (the network's fixed cost per call, one optimizer step per minibatch), while the trainee, fitted to
+        a trust-region step of the expert, follows it as closely with fewer, larger steps
+    :param batch_size: Minibatch size of the value functions' updates. It also sets how many steps the value
+        functions take per iteration, which the expert's advantages depend on: fewer, larger minibatches slow the
+        expert's learning per interaction
     :param target_kl: The trust region: the largest KL between the expert before and after the step. With
         a divergence weight > 0 the step is also no longer than the one that maximises the objective's
         quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust region's edge
@@ -107,7 +113,7 @@ class A2DTRPO(A2DAlgorithm):
         use_q: bool = False,
         imitation_buffer_size: int = 5000,
         imitation_epochs: int = 2,
-        imitation_batch_size: int = 64,
+        imitation_batch_size: int = 256,
         imitation_learning_rate: float = 3e-4,
         trainee_value_trains_extractor: bool = False,
         learning_rate: float | Schedule = 3e-4,
