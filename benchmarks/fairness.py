@@ -4,10 +4,11 @@ earlier commit, checked out with ``git worktree add``, and today's).
 
 A method learns worse when its median after the change is below the one before at some point, by more than
 ``--margin``; the table marks it. The value at a budget point is a run's last evaluation at or before it.
-``--csv`` writes the table with both roots' commits (from their runs' provenance).
+``--csv`` writes the table with both roots' commits (from their runs' provenance); ``--write`` writes the printed
+lines as a Markdown page for the docs, with the commits in place of the roots' paths.
 
     python benchmarks/fairness.py --suite gridworld --before /tmp/old/results/gridworld --after results/gridworld \\
-        --points 102400 204800 389120 --csv results/benchmarks/fairness_gridworld.csv
+        --points 102400 204800 389120 --write results/benchmarks/fairness_gridworld.md
 """
 
 import argparse
@@ -47,14 +48,15 @@ def main() -> None:
     parser.add_argument("--margin", type=float, default=0.3, help="a drop of more than this counts as worse")
     parser.add_argument("--min-seeds", type=int, default=3, help="points with fewer seeds on either side: —")
     parser.add_argument("--csv", type=Path, default=None)
+    parser.add_argument("--write", type=Path, default=None, help="also write the table as a Markdown page")
     args = parser.parse_args()
     before, before_commits = at_points(args.before, args.points)
     after, after_commits = at_points(args.after, args.points)
     print(f"before: {args.before} (commits {', '.join(sorted(before_commits))})")
     print(f"after : {args.after} (commits {', '.join(sorted(after_commits))})")
     header = ["env", "method"] + [f"{point:,}: before → after (seeds)" for point in args.points] + ["worse"]
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    table = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    print("\n".join(table))
     rows = []
     for key in sorted(set(before) & set(after)):
         cells, worse = [], False
@@ -67,7 +69,21 @@ def main() -> None:
             worse = worse or new_median < old_median - args.margin
             cells.append(f"{old_median:.2f} → {new_median:.2f} ({len(old)}, {len(new)})")
         rows.append([*key, *cells, "yes" if worse else "no"])
-        print("| " + " | ".join(rows[-1]) + " |")
+        table.append("| " + " | ".join(rows[-1]) + " |")
+        print(table[-1])
+    if args.write is not None:
+        args.write.parent.mkdir(parents=True, exist_ok=True)
+        page = [
+            f"Written by `python benchmarks/fairness.py --suite {args.suite} --points "
+            + " ".join(str(point) for point in args.points)
+            + f"`. Median stochastic return over seeds at each budget point (a run's last evaluation at or before it); "
+            f"before: the runs of commit(s) {', '.join(sorted(before_commits))}; after: the runs of commit(s) "
+            f"{', '.join(sorted(after_commits))}. `worse`: the median after is below the one before by more than "
+            f"{args.margin} at some point; `—`: fewer than {args.min_seeds} seeds on a side.",
+            "",
+            *table,
+        ]
+        args.write.write_text("\n".join(page) + "\n")
     if args.csv is not None:
         args.csv.parent.mkdir(parents=True, exist_ok=True)
         with open(args.csv, "w", newline="") as file:
