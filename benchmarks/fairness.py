@@ -14,6 +14,7 @@ lines as a Markdown page for the docs, with the commits in place of the roots' p
 import argparse
 import csv
 import statistics
+import subprocess
 from collections import defaultdict
 from pathlib import Path
 
@@ -39,6 +40,18 @@ def at_points(results: Path, points: list[int]) -> tuple[dict[tuple[str, str], l
     return values, commits
 
 
+def describe(commits: set[str], root: Path) -> str:
+    """The commits a root's runs record; for runs that record none, the commit of the checkout holding the root."""
+    named = sorted(commit for commit in commits if commit != "unrecorded")
+    if len(named) < len(commits):
+        checkout = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "--short=10", "HEAD"], capture_output=True, text=True
+        )
+        where = checkout.stdout.strip() or "unknown"
+        named.append(f"runs that record no commit, from a checkout at {where}")
+    return ", ".join(named)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--suite", default="gridworld", choices=list(FAMILIES))
@@ -52,8 +65,9 @@ def main() -> None:
     args = parser.parse_args()
     before, before_commits = at_points(args.before, args.points)
     after, after_commits = at_points(args.after, args.points)
-    print(f"before: {args.before} (commits {', '.join(sorted(before_commits))})")
-    print(f"after : {args.after} (commits {', '.join(sorted(after_commits))})")
+    before_text, after_text = describe(before_commits, args.before), describe(after_commits, args.after)
+    print(f"before: {args.before} ({before_text})")
+    print(f"after : {args.after} ({after_text})")
     header = ["env", "method"] + [f"{point:,}: before → after (seeds)" for point in args.points] + ["worse"]
     table = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     print("\n".join(table))
@@ -77,9 +91,8 @@ def main() -> None:
             f"Written by `python benchmarks/fairness.py --suite {args.suite} --points "
             + " ".join(str(point) for point in args.points)
             + f"`. Median stochastic return over seeds at each budget point (a run's last evaluation at or before it); "
-            f"before: the runs of commit(s) {', '.join(sorted(before_commits))}; after: the runs of commit(s) "
-            f"{', '.join(sorted(after_commits))}. `worse`: the median after is below the one before by more than "
-            f"{args.margin} at some point; `—`: fewer than {args.min_seeds} seeds on a side.",
+            f"before: {before_text}; after: {after_text}. `worse`: the median after is below the one before by "
+            f"more than {args.margin} at some point; `—`: fewer than {args.min_seeds} seeds on a side.",
             "",
             *table,
         ]
