@@ -101,8 +101,8 @@ def main() -> None:
         args.csv.parent.mkdir(parents=True, exist_ok=True)
         with open(args.csv, "w", newline="") as file:
             writer = csv.writer(file)
-            writer.writerow(["# before", str(args.before), " ".join(sorted(before_commits))])
-            writer.writerow(["# after", str(args.after), " ".join(sorted(after_commits))])
+            writer.writerow(["# before", str(args.before), before_text])
+            writer.writerow(["# after", str(args.after), after_text])
             writer.writerow(header)
             writer.writerows(rows)
 
