@@ -735,7 +735,8 @@ def test_trainee_value_fit_trains_the_shared_extractor_only_if_asked(trains_extr
         assert th.allclose(batch.trainee_features, features, atol=1e-5)
     model.policy.set_training_mode(True)
     model._trainee_value_losses = []
-    model._fit_trainee_critics(batch)
+    trainee_value_loss = model._backward_with_trainee_critic(th.zeros(()), batch)  # no expert loss: V_psi alone
+    model._step_trainee_critics(batch, trainee_value_loss)
     actor_after, value_after = _trainee_extractor_and_value_head(model)
     assert not all(th.equal(a, b) for a, b in zip(value_head, value_after))
     moved = not all(th.equal(a, b) for a, b in zip(actor_extractor, actor_after))
@@ -745,6 +746,43 @@ def test_trainee_value_fit_trains_the_shared_extractor_only_if_asked(trains_extr
         assert not moved  # the actor's own extractor: the value loss has no path to it
         own_after = list(model.trainee.vf_features_extractor.parameters())
         assert not all(th.equal(a, b) for a, b in zip(own_extractor, own_after))
+
+
+@ALGOS
+@pytest.mark.parametrize("trainee_keys", [("compact",), ("image",)])
+def test_one_backward_pass_gives_each_value_function_its_own_gradient(algo, trainee_keys):
+    """The expert's minibatch loss and V_psi(b)'s are backpropagated together: each policy's gradient is exactly
+    the one its own loss alone gives (they share no parameters)."""
+    env = make_vec_env(
+        "a2d_envs/TigerDoor-v0", n_envs=2, seed=0, env_kwargs={"observation_keys": ("state", "compact", "image")}
+    )
+    model = algo("MultiInputPolicy", env, seed=0, **{**SMALL[algo], "trainee_keys": trainee_keys})
+    fresh_rollout(model)
+    batch = next(model.rollout_buffer.get(32))
+    model.policy.set_training_mode(True)
+
+    def expert_loss():
+        values = model.expert.predict_values(model.policy.expert_observation(batch.observations)).flatten()
+        return th.nn.functional.mse_loss(batch.returns, values)
+
+    def gradients(policy):
+        return [None if param.grad is None else param.grad.clone() for param in policy.parameters()]
+
+    model.expert.optimizer.zero_grad()
+    expert_loss().backward()
+    expert_alone = gradients(model.expert)
+    model.trainee.optimizer.zero_grad()
+    model._trainee_value_loss(batch).backward()
+    trainee_alone = gradients(model.trainee)
+
+    trainee_value_loss = model._backward_with_trainee_critic(expert_loss(), batch)
+    assert trainee_value_loss is not None and trainee_value_loss.item() > 0
+    for alone, together in ((expert_alone, gradients(model.expert)), (trainee_alone, gradients(model.trainee))):
+        assert sum(grad is not None for grad in together) > 0
+        for grad_alone, grad_together in zip(alone, together):
+            assert (grad_alone is None) == (grad_together is None)
+            if grad_alone is not None:
+                assert th.equal(grad_alone, grad_together)
 
 
 @ALGOS

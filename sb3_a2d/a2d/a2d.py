@@ -225,11 +225,10 @@ class A2D(A2DAlgorithm):
                     stop = True
                     break
                 loss = policy_loss + ent_coef * entropy_loss + self.vf_coef * value_loss
-                self.expert.optimizer.zero_grad()
-                loss.backward()
+                trainee_value_loss = self._backward_with_trainee_critic(loss, batch)
                 th.nn.utils.clip_grad_norm_(self.expert.parameters(), self.max_grad_norm)
                 self.expert.optimizer.step()
-                self._fit_trainee_critics(batch)
+                self._step_trainee_critics(batch, trainee_value_loss)
 
                 policy_losses.append(policy_loss.item())
                 value_losses.append(value_loss.item())

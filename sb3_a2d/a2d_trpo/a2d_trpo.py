@@ -283,14 +283,13 @@ class A2DTRPO(A2DAlgorithm):
             for minibatch in self.rollout_buffer.get(self.batch_size):
                 values = self.expert.predict_values(self.policy.expert_observation(minibatch.observations)).flatten()
                 value_loss = F.mse_loss(minibatch.returns, values)
-                self.expert.optimizer.zero_grad()
-                value_loss.backward()
+                trainee_value_loss = self._backward_with_trainee_critic(value_loss, minibatch)
                 # The actor moved in its trust region already: keep value gradients off shared parameters
                 for param in params:
                     param.grad = None
                 th.nn.utils.clip_grad_norm_(self.expert.parameters(), self.max_grad_norm)
                 self.expert.optimizer.step()
-                self._fit_trainee_critics(minibatch)
+                self._step_trainee_critics(minibatch, trainee_value_loss)
                 value_losses.append(value_loss.item())
         self._n_updates += 1
         self.logger.record("train/policy_objective", accepted.objective.item())

@@ -684,8 +684,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.update_expert()
 
     def update_expert(self) -> None:
-        """The expert's update on the rollout, with :meth:`expert_policy_loss`, and the value functions' fits
-        (:meth:`_fit_trainee_critics` for the trainee's); each subclass implements its own."""
+        """The expert's update on the rollout, with :meth:`expert_policy_loss`, and the value functions' fits (the
+        trainee's through :meth:`_backward_with_trainee_critic` and :meth:`_step_trainee_critics`); each subclass
+        implements its own."""
         raise NotImplementedError
 
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
@@ -745,17 +746,39 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             return batch.actions.long().flatten()
         return batch.actions
 
-    def _fit_trainee_critics(self, batch: A2DRolloutBufferSamples) -> None:
-        """One minibatch step of V_psi(b) (and Q(b, a)) on the returns; they read only the trainee's keys."""
+    def _trainee_value_loss(self, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
+        """V_psi(b)'s loss on a minibatch of the expert's update, the squared error to the returns; it reads only the
+        trainee's keys. ``None`` where a subclass fits V_psi on other batches."""
         trainee_obs = self.policy.trainee_observation(batch.observations)
-        value_loss = F.mse_loss(batch.returns, self._trainee_values(batch, trainee_obs).flatten())
+        return F.mse_loss(batch.returns, self._trainee_values(batch, trainee_obs).flatten())
+
+    def _backward_with_trainee_critic(self, expert_loss: th.Tensor, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
+        """Clear both policies' gradients and backpropagate the expert's minibatch loss together with V_psi(b)'s on
+        the same minibatch. The expert and the trainee share no parameters, so one backward pass through the sum
+        gives each the gradient of its own loss, for less than two passes cost on a CPU.
+
+        :return: V_psi(b)'s loss, for :meth:`_step_trainee_critics` (``None`` if the subclass fits it elsewhere)
+        """
+        trainee_value_loss = self._trainee_value_loss(batch)
+        self.expert.optimizer.zero_grad()
+        if trainee_value_loss is None:
+            expert_loss.backward()
+            return None
         self.trainee.optimizer.zero_grad()
-        value_loss.backward()
+        (expert_loss + trainee_value_loss).backward()
+        return trainee_value_loss
+
+    def _step_trainee_critics(self, batch: A2DRolloutBufferSamples, trainee_value_loss: th.Tensor | None) -> None:
+        """The step of V_psi(b) on the gradient :meth:`_backward_with_trainee_critic` left, then one minibatch step
+        of Q(b, a) (with ``use_q``)."""
+        if trainee_value_loss is None:
+            return
         th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
         self.trainee.optimizer.step()
-        self._trainee_value_losses.append(value_loss.item())
+        self._trainee_value_losses.append(trainee_value_loss.item())
         if self.use_q:
             assert self.policy.trainee_q is not None
+            trainee_obs = self.policy.trainee_observation(batch.observations)
             q_loss = F.mse_loss(batch.returns, self.policy.trainee_q(trainee_obs, batch.actions))
             self.q_optimizer.zero_grad()
             q_loss.backward()

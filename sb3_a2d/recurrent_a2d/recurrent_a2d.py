@@ -180,9 +180,10 @@ class RecurrentA2D(A2D):
         super().refine_expert()
         self.fit_trainee_value()
 
-    def _fit_trainee_critics(self, batch: A2DRolloutBufferSamples) -> None:
-        """Nothing on the expert's minibatches of single steps: :meth:`fit_trainee_value` fits V_psi(b) over
+    def _trainee_value_loss(self, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
+        """None on the expert's minibatches of single steps: :meth:`fit_trainee_value` fits V_psi(b) over
         sequences."""
+        return None
 
     def fit_trainee_value(self) -> None:
         """``n_epochs`` passes of V_psi(b) over the rollout's sequences (minibatches of ``batch_size`` consecutive
