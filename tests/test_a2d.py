@@ -785,6 +785,31 @@ def test_one_backward_pass_gives_each_value_function_its_own_gradient(algo, trai
                 assert th.equal(grad_alone, grad_together)
 
 
+def test_gradient_clipping_is_sb3s():
+    """The foreach clipping gives the numbers of torch's default clip_grad_norm_ (SB3's), bit for bit, on gradients
+    above and below the bound and with parameters that have none."""
+    model = A2D("MultiInputPolicy", tiger_door(), seed=0, max_grad_norm=0.5, **COMPACT)
+    params = list(model.expert.parameters())
+
+    def set_gradients(scale):
+        generator = th.Generator().manual_seed(0)
+        for index, param in enumerate(params):
+            param.grad = None if index % 3 == 2 else th.randn(param.shape, generator=generator) * scale
+
+    for scale in (10.0, 1e-3):
+        set_gradients(scale)
+        th.nn.utils.clip_grad_norm_(params, 0.5, foreach=False)
+        by_torch = [None if param.grad is None else param.grad.clone() for param in params]
+        set_gradients(scale)
+        model._clip_gradients(params)
+        for param, expected in zip(params, by_torch):
+            assert (param.grad is None) == (expected is None)
+            if expected is not None:
+                assert th.equal(param.grad, expected)
+        norm = th.linalg.vector_norm(th.stack([param.grad.norm() for param in params if param.grad is not None]))
+        assert norm.item() == pytest.approx(0.5, rel=1e-4) if scale > 1 else norm.item() < 0.5
+
+
 @ALGOS
 def test_ail_mode_with_frozen_expert(tmp_path, algo):
     # The teacher's file is read whichever expert update saved it

@@ -287,7 +287,7 @@ class A2DTRPO(A2DAlgorithm):
                 # The actor moved in its trust region already: keep value gradients off shared parameters
                 for param in params:
                     param.grad = None
-                th.nn.utils.clip_grad_norm_(self.expert.parameters(), self.max_grad_norm)
+                self._clip_gradients(self.expert.parameters())
                 self.expert.optimizer.step()
                 self._step_trainee_critics(minibatch, trainee_value_loss)
                 value_losses.append(value_loss.item())

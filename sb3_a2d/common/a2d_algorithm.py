@@ -11,7 +11,7 @@ import json
 import pathlib
 import warnings
 import zipfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
@@ -746,6 +746,12 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             return batch.actions.long().flatten()
         return batch.actions
 
+    def _clip_gradients(self, parameters: Iterable[th.nn.Parameter]) -> None:
+        """Scale the gradients of ``parameters`` to a total 2-norm of at most ``max_grad_norm`` (SB3's clipping),
+        with torch's foreach kernels: on a CPU they save the built-in fallback's Python loop over the tensors, a
+        large share of a small network's step, for the same numbers."""
+        th.nn.utils.clip_grad_norm_(parameters, self.max_grad_norm, foreach=True)
+
     def _trainee_value_loss(self, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
         """V_psi(b)'s loss on a minibatch of the expert's update, the squared error to the returns; it reads only the
         trainee's keys. ``None`` where a subclass fits V_psi on other batches."""
@@ -773,7 +779,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         of Q(b, a) (with ``use_q``)."""
         if trainee_value_loss is None:
             return
-        th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
+        self._clip_gradients(self.trainee.parameters())
         self.trainee.optimizer.step()
         self._trainee_value_losses.append(trainee_value_loss.item())
         if self.use_q:
@@ -782,7 +788,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             q_loss = F.mse_loss(batch.returns, self.policy.trainee_q(trainee_obs, batch.actions))
             self.q_optimizer.zero_grad()
             q_loss.backward()
-            th.nn.utils.clip_grad_norm_(self.policy.trainee_q.parameters(), self.max_grad_norm)
+            self._clip_gradients(self.policy.trainee_q.parameters())
             self.q_optimizer.step()
             self._q_losses.append(q_loss.item())
 
@@ -833,7 +839,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
                 loss = self.imitation_loss(batch)
                 self.imitation_optimizer.zero_grad()
                 loss.backward()
-                th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
+                self._clip_gradients(params)
                 self.imitation_optimizer.step()
                 losses.append(loss.item())
         self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)

@@ -203,7 +203,7 @@ class RecurrentA2D(A2D):
                 value_loss = th.sum(batch.mask * (batch.returns - values) ** 2) / th.sum(batch.mask)
                 self.trainee.optimizer.zero_grad()
                 value_loss.backward()
-                th.nn.utils.clip_grad_norm_(self.trainee.parameters(), self.max_grad_norm)
+                self._clip_gradients(self.trainee.parameters())
                 self.trainee.optimizer.step()
                 self._trainee_value_losses.append(value_loss.item())
 
