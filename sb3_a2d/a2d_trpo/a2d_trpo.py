@@ -54,6 +54,10 @@ class A2DTRPO(A2DAlgorithm):
         PPO minibatch): the projection is a regression on D, and on a CPU a small minibatch costs much more per
         sample (the network's fixed cost per call, one optimizer step per minibatch), while the trainee, fitted to
         a trust-region step of the expert, follows it as closely with fewer, larger steps
+    :param learning_rate: Learning rate of the value functions' fits (the expert's policy takes the TRPO step, as in
+        sb3-contrib's TRPO); lower than sb3-contrib's default: a faster value fit sharpens the expert's advantages,
+        and with them its steps towards behaviour the trainee cannot copy, faster than the divergence term holds it
+        back
     :param batch_size: Minibatch size of the value functions' updates. It also sets how many steps the value
         functions take per iteration, which the expert's advantages depend on: fewer, larger minibatches slow the
         expert's learning per interaction
