@@ -23,7 +23,9 @@ import pytest
 from sb3_a2d.experiments import runner, storage
 from sb3_a2d.experiments.backends import InProcessBackend
 from sb3_a2d.experiments.cli import main
+from sb3_a2d.experiments.families import FAMILIES
 from sb3_a2d.experiments.provenance import jsonable
+from sb3_a2d.experiments.report import check_stale
 from sb3_a2d.experiments.runner import RunSpec, execute, expert_fingerprint, expert_ready, plan_runs, resolve, run_all
 
 REPO = Path(__file__).resolve().parent.parent
@@ -338,16 +340,27 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
         main(report)
 
 
-def test_committed_results_are_reported_only_as_stale(tmp_path):
-    committed = REPO / "results" / "gridworld"
-    if not committed.is_dir():
-        pytest.skip("no committed gridworld results in this checkout")
-    report = ["report", "--suite", "gridworld", "--results", str(committed), "--out", str(tmp_path)]
-    with pytest.raises(SystemExit, match="no recorded hyperparameters or provenance"):
-        main(report)
-    main([*report, "--allow-stale"])
-    table = (tmp_path / "gridworld.md").read_text()
-    assert "are stale" in table and "| TigerDoor | A2D (Image) |" in table
+#: The committed results roots (under results/) and their suites
+COMMITTED_RESULTS = [
+    ("gridworld", "gridworld"),
+    ("gridworld", "a2d_targets"),
+    ("memory", "memory"),
+    ("memory_driving", "memory_driving"),
+    ("external", "external"),
+]
+
+
+@pytest.mark.parametrize("suite, root", COMMITTED_RESULTS, ids=[root for _, root in COMMITTED_RESULTS])
+def test_committed_results_are_todays(suite, root):
+    """Every committed run was made with the hyperparameters today's entries (and, where the run recorded them, the
+    constructors' defaults) resolve to, so the report takes them without --allow-stale: a change of an entry or a
+    default that the committed results do not follow fails here, naming the runs and the keys."""
+    results = REPO / "results" / root
+    if not results.is_dir():
+        pytest.skip(f"no committed results/{root} in this checkout")
+    runs = storage.read_runs(results)
+    assert len(runs) >= 10
+    assert check_stale(runs, FAMILIES[suite], allow_stale=False) == 0
 
 
 # ----- kills -----
