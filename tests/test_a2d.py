@@ -807,7 +807,10 @@ def test_gradient_clipping_is_sb3s():
             if expected is not None:
                 assert th.equal(param.grad, expected)
         norm = th.linalg.vector_norm(th.stack([param.grad.norm() for param in params if param.grad is not None]))
-        assert norm.item() == pytest.approx(0.5, rel=1e-4) if scale > 1 else norm.item() < 0.5
+        if scale > 1:
+            assert norm.item() == pytest.approx(0.5, rel=1e-4)  # clipped to the bound
+        else:
+            assert norm.item() < 0.5  # left as it was
 
 
 @ALGOS

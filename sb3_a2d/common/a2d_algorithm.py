@@ -749,7 +749,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
     def _clip_gradients(self, parameters: Iterable[th.nn.Parameter]) -> None:
         """Scale the gradients of ``parameters`` to a total 2-norm of at most ``max_grad_norm`` (SB3's clipping),
         with torch's foreach kernels: on a CPU they save the built-in fallback's Python loop over the tensors, a
-        large share of a small network's step, for the same numbers."""
+        noticeable part of a small network's step, for the same numbers."""
         th.nn.utils.clip_grad_norm_(parameters, self.max_grad_norm, foreach=True)
 
     def _trainee_value_loss(self, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
