@@ -11,7 +11,8 @@ Reported at the END of the budget: the stochastic trainee's and the expert's mea
     python benchmarks/ail_failure.py --envs TigerDoor FrozenLake --trainee-keys compact image --seeds 0 1 2
 
 Targets: AIL ≤ −40 on Tiger Door and ≤ −20 on Frozen Lake while the expert earns ≥ 5.5 / ≥ 10. Each run is a
-line of ``--out`` (JSON lines); finished runs are skipped.
+line of ``--out`` (JSON lines) with its provenance (commit, versions, cores), the entry's resolved hyperparameters
+and the constructor's defaults of the others; runs finished at this commit are skipped.
 """
 
 import argparse
@@ -66,6 +67,8 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
 
     import a2d_envs  # noqa: F401
     from sb3_a2d.experiments.evaluation import evaluate_returns
+    from sb3_a2d.experiments.provenance import jsonable, provenance
+    from sb3_a2d.experiments.runner import constructor_defaults
     from sb3_a2d.zoo import load_zoo_config
 
     th.set_num_threads(1)
@@ -104,6 +107,11 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
         "expert_deterministic_return": float(expert_deterministic),
         "divergence": float(model.divergence),
         "train_seconds": round(train_seconds, 1),
+        "hyperparams": jsonable(config.hyperparams),
+        "defaults": jsonable(
+            {key: value for key, value in constructor_defaults("a2d_trpo").items() if key not in config.hyperparams}
+        ),
+        "provenance": provenance(),
     }
 
 
@@ -118,16 +126,22 @@ def main() -> None:
     parser.add_argument("--out", default="results/benchmarks/ail_failure.jsonl")
     args = parser.parse_args()
 
+    from sb3_a2d.experiments.provenance import provenance
+
+    commit = provenance()["git_commit"]
     rows = read_rows(args.out)
-    done = {(row["env"], row["trainee_key"], row["seed"], row["budget"]) for row in rows}
+    done = {
+        (row["env"], row["trainee_key"], row["seed"], row["budget"], row.get("provenance", {}).get("git_commit"))
+        for row in rows
+    }
     jobs = [
         (env, key, seed, args.budget, args.eval_episodes)
         for env in args.envs
         for key in args.trainee_keys
         for seed in args.seeds
-        if (env, key, seed, args.budget) not in done
+        if (env, key, seed, args.budget, commit) not in done
     ]
-    print(f"{len(jobs)} runs to do, {len(done)} already in {args.out}", flush=True)
+    print(f"{len(jobs)} runs to do at commit {commit[:7]}, {len(done)} rows already in {args.out}", flush=True)
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
 
     def record(row: dict) -> None:
