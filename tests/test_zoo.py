@@ -100,14 +100,14 @@ def yaml_entries() -> list[tuple[str, str]]:
 def test_loader_applies_rl_zoo_conversions():
     config = load_zoo_config("a2d_trpo", TIGER_DOOR)
     assert config.config_file == default_config_file("a2d_trpo", TIGER_DOOR)
-    assert config.n_timesteps == 100_000 and config.n_envs == 8 and config.hyperparams["n_steps"] == 256
+    assert config.n_timesteps == 125_000 and config.n_envs == 8 and config.hyperparams["n_steps"] == 256
     assert config.hyperparams["trainee_keys"] == ["image"]
     # The policy_kwargs string is evaluated as rl-zoo does; A2DPolicy resolves the dotted class path itself
     trainee_kwargs = config.hyperparams["policy_kwargs"]["trainee_kwargs"]
     assert trainee_kwargs["features_extractor_class"] == "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
     for key in ("n_timesteps", "n_envs", "env_kwargs", "normalize"):
         assert key not in config.hyperparams
-    assert config.saved_hyperparams["n_timesteps"] == 100_000
+    assert config.saved_hyperparams["n_timesteps"] == 125_000
     assert not config.deterministic_eval  # the gridworlds are evaluated stochastically
 
     # Overrides as -params gives them, converted the same way: schedules, constants

@@ -34,9 +34,11 @@ a2d_envs/FrozenLake-v0: &gridworld
   n_steps: 256
   policy_kwargs: "dict(trainee_kwargs=dict(features_extractor_class='sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor'))"
 
+# The README's job: the budget after which the image trainee has reached the optimum on every seed of the
+# gridworld results page, with a few iterations to spare (fewer leave some seeds short of it at the end)
 a2d_envs/TigerDoor-v0:
   <<: *gridworld
-  n_timesteps: !!float 1e5
+  n_timesteps: !!float 1.25e5
 
 a2d_envs/TigerDoor1-v0:
   <<: *gridworld
