@@ -785,6 +785,39 @@ def test_one_backward_pass_gives_each_value_function_its_own_gradient(algo, trai
                 assert th.equal(grad_alone, grad_together)
 
 
+@pytest.mark.parametrize("use_q, trains_extractor", [(False, False), (True, False), (False, True)])
+def test_value_fit_samples_are_gets_minibatches(use_q, trains_extractor):
+    """The value fit's sampler shuffles as get() does, from the same generator, and yields the same tensors of the
+    fields it keeps; it converts only the keys the value functions read (the trainee's only where they need them)."""
+    env = make_vec_env(
+        "a2d_envs/TigerDoor-v0", n_envs=2, seed=0, env_kwargs={"observation_keys": ("state", "compact", "image")}
+    )
+    model = A2DTRPO(
+        "MultiInputPolicy",
+        env,
+        seed=0,
+        use_q=use_q,
+        trainee_value_trains_extractor=trains_extractor,
+        expert_reads_trainee_keys=False,
+        **{**SMALL[A2DTRPO], "trainee_keys": ("image",)},
+    )
+    fresh_rollout(model)
+    keys = model._value_fit_keys()
+    assert keys == (["state", "image"] if use_q or trains_extractor else ["state"])
+    np.random.seed(3)
+    full = list(model.rollout_buffer.get(24))
+    np.random.seed(3)
+    narrow = list(model.rollout_buffer.get_value_fit_samples(24, keys))
+    assert len(narrow) == len(full) > 1
+    for samples, batch in zip(full, narrow):
+        assert sorted(batch.observations) == sorted(keys)
+        for key in keys:
+            assert th.equal(batch.observations[key], samples.observations[key])
+        for field in ("actions", "returns", "trainee_features"):
+            assert th.equal(getattr(batch, field), getattr(samples, field))
+        assert th.equal(model._trainee_value_loss(batch), model._trainee_value_loss(samples))
+
+
 def test_gradient_clipping_is_sb3s():
     """The foreach clipping gives the numbers of torch's default clip_grad_norm_ (SB3's), bit for bit, on gradients
     above and below the bound and with parameters that have none."""
@@ -811,6 +844,26 @@ def test_gradient_clipping_is_sb3s():
             assert norm.item() == pytest.approx(0.5, rel=1e-4)  # clipped to the bound
         else:
             assert norm.item() < 0.5  # left as it was
+
+
+def test_gradient_clipping_of_mixed_dtypes_is_torchs():
+    """Gradients of several dtypes take torch's own clip_grad_norm_, which groups them: the same numbers."""
+    model = A2D("MultiInputPolicy", tiger_door(), seed=0, max_grad_norm=0.5, **COMPACT)
+    generator = th.Generator().manual_seed(0)
+    values = [th.randn(5, generator=generator), th.randn(3, generator=generator).double()]
+
+    def parameters():
+        params = [th.nn.Parameter(value.clone()) for value in values]
+        for param in params:
+            param.grad = param.detach() * 10.0
+        return params
+
+    by_torch, ours = parameters(), parameters()
+    th.nn.utils.clip_grad_norm_(by_torch, 0.5)
+    model._clip_gradients(ours)
+    for expected, param in zip(by_torch, ours):
+        assert param.grad.dtype == expected.grad.dtype and th.equal(param.grad, expected.grad)
+    assert th.linalg.vector_norm(th.stack([p.grad.norm().float() for p in ours])).item() == pytest.approx(0.5, 1e-4)
 
 
 @ALGOS

@@ -284,7 +284,7 @@ class A2DTRPO(A2DAlgorithm):
 
         value_losses = []
         for _ in range(self.n_critic_updates):
-            for minibatch in self.rollout_buffer.get(self.batch_size):
+            for minibatch in self.rollout_buffer.get_value_fit_samples(self.batch_size, self._value_fit_keys()):
                 values = self.expert.predict_values(self.policy.expert_observation(minibatch.observations)).flatten()
                 value_loss = F.mse_loss(minibatch.returns, values)
                 trainee_value_loss = self._backward_with_trainee_critic(value_loss, minibatch)

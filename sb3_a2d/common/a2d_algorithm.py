@@ -37,7 +37,7 @@ from sb3_a2d.common.asymmetric.policies import (
     actor_parameters,
     distribution_from_params,
 )
-from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples, ValueBatch
 from sb3_a2d.common.validation import (
     A2D_RULES,
     ADAPTIVE_DIVERGENCE_COEF_RANGE,
@@ -748,17 +748,29 @@ class A2DAlgorithm(OnPolicyAlgorithm):
 
     def _clip_gradients(self, parameters: Iterable[th.nn.Parameter]) -> None:
         """Scale the gradients of ``parameters`` to a total 2-norm of at most ``max_grad_norm`` (SB3's clipping),
-        with torch's foreach kernels: on a CPU they save the built-in fallback's Python loop over the tensors, a
-        noticeable part of a small network's step, for the same numbers."""
-        th.nn.utils.clip_grad_norm_(parameters, self.max_grad_norm, foreach=True)
+        for the same numbers as ``th.nn.utils.clip_grad_norm_``. Where every gradient has one device and dtype (as
+        in A2D's networks), its foreach kernels are called directly: the wrapper regroups the tensors by device and
+        dtype in Python on every call, which on a CPU costs more than the kernels for a small network, and A2D
+        clips hundreds of times per iteration."""
+        params = list(parameters)
+        grads = [param.grad for param in params if param.grad is not None]
+        if not grads:
+            return
+        first = grads[0]
+        if any(grad.device != first.device or grad.dtype != first.dtype for grad in grads):
+            th.nn.utils.clip_grad_norm_(params, self.max_grad_norm, foreach=True)
+            return
+        # clip_grad_norm_'s operations for one group of tensors, in its order
+        with th.no_grad():
+            total_norm = th.linalg.vector_norm(th.stack(th._foreach_norm(grads, 2.0)), 2.0)
+            th._foreach_mul_(grads, th.clamp(self.max_grad_norm / (total_norm + 1e-6), max=1.0))
 
-    def _trainee_value_loss(self, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
+    def _trainee_value_loss(self, batch: ValueBatch) -> th.Tensor | None:
         """V_psi(b)'s loss on a minibatch of the expert's update, the squared error to the returns; it reads only the
         trainee's keys. ``None`` where a subclass fits V_psi on other batches."""
-        trainee_obs = self.policy.trainee_observation(batch.observations)
-        return F.mse_loss(batch.returns, self._trainee_values(batch, trainee_obs).flatten())
+        return F.mse_loss(batch.returns, self._trainee_values(batch).flatten())
 
-    def _backward_with_trainee_critic(self, expert_loss: th.Tensor, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
+    def _backward_with_trainee_critic(self, expert_loss: th.Tensor, batch: ValueBatch) -> th.Tensor | None:
         """Clear both policies' gradients and backpropagate the expert's minibatch loss together with V_psi(b)'s on
         the same minibatch. The expert and the trainee share no parameters, so one backward pass through the sum
         gives each the gradient of its own loss, for less than two passes cost on a CPU.
@@ -774,7 +786,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         (expert_loss + trainee_value_loss).backward()
         return trainee_value_loss
 
-    def _step_trainee_critics(self, batch: A2DRolloutBufferSamples, trainee_value_loss: th.Tensor | None) -> None:
+    def _step_trainee_critics(self, batch: ValueBatch, trainee_value_loss: th.Tensor | None) -> None:
         """The step of V_psi(b) on the gradient :meth:`_backward_with_trainee_critic` left, then one minibatch step
         of Q(b, a) (with ``use_q``)."""
         if trainee_value_loss is None:
@@ -797,11 +809,19 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         actor untrained (``trainee_value_trains_extractor=False``)."""
         return not self.trainee_value_trains_extractor and self.trainee.share_features_extractor
 
-    def _trainee_values(self, batch: A2DRolloutBufferSamples, trainee_obs: PyTorchObs) -> th.Tensor:
+    def _value_fit_keys(self) -> list[str]:
+        """The observation keys the value functions' fit reads: the expert's, and the trainee's where V_psi runs its
+        extractor or Q(b, a) is fitted beside it."""
+        keys = list(self.policy.keys["expert"])
+        if self.use_q or not self._value_fit_reads_stored_features():
+            keys += [key for key in self.policy.keys["trainee"] if key not in keys]
+        return keys
+
+    def _trainee_values(self, batch: ValueBatch) -> th.Tensor:
         """V_psi(b) for the value fit: from the features the rollout stored, or through the extractor."""
         trainee = self.trainee
         if not self._value_fit_reads_stored_features():
-            return trainee.predict_values(trainee_obs)
+            return trainee.predict_values(self.policy.trainee_observation(batch.observations))
         return trainee.value_net(trainee.mlp_extractor.forward_critic(batch.trainee_features))
 
     def _replace_advantages_with_trainee_q(self) -> None:

@@ -14,7 +14,7 @@ from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, PyTorch
 
 from sb3_a2d.a2d.a2d import A2D
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer
-from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+from sb3_a2d.common.asymmetric.type_aliases import ValueBatch
 from sb3_a2d.common.recurrent.buffers import RecurrentA2DRolloutBuffer, SequenceImitationBuffer
 from sb3_a2d.common.recurrent.policies import (
     RecurrentA2DPolicy,
@@ -180,7 +180,7 @@ class RecurrentA2D(A2D):
         super().refine_expert()
         self.fit_trainee_value()
 
-    def _trainee_value_loss(self, batch: A2DRolloutBufferSamples) -> th.Tensor | None:
+    def _trainee_value_loss(self, batch: ValueBatch) -> th.Tensor | None:
         """None on the expert's minibatches of single steps: :meth:`fit_trainee_value` fits V_psi(b) over
         sequences."""
         return None

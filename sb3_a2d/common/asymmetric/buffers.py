@@ -1,6 +1,6 @@
 """Buffers of A2D: the rollout under the mixture policy and the imitation buffer D."""
 
-from collections.abc import Generator
+from collections.abc import Collection, Generator
 from typing import Any
 
 import numpy as np
@@ -12,7 +12,7 @@ from stable_baselines3.common.type_aliases import TensorDict
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_a2d.common.asymmetric.policies import distribution_params_dim
-from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples, ValueFitSamples
 
 
 class A2DRolloutBuffer(DictRolloutBuffer):
@@ -131,6 +131,30 @@ class A2DRolloutBuffer(DictRolloutBuffer):
         self.flatten()
         # The parent, its fields flattened, yields minibatches of shuffled transitions via ``_get_samples``
         yield from super().get(batch_size)  # type: ignore[misc]
+
+    def get_value_fit_samples(
+        self, batch_size: int, observation_keys: Collection[str]
+    ) -> Generator[ValueFitSamples, None, None]:
+        """One pass over the transitions in minibatches for the value functions' fit, shuffled as :meth:`get`
+        shuffles them (SB3's one permutation per pass, drawn from NumPy's global generator the same way), but
+        converting only ``observation_keys``, the actions, the returns and the trainee's features: a fit takes
+        hundreds of small minibatches per iteration, and converting every other field for each is a large part of
+        its cost on a CPU.
+
+        :param batch_size: Transitions per minibatch
+        :param observation_keys: The observation keys the value functions read
+        """
+        self.flatten()
+        n_samples = self.buffer_size * self.n_envs
+        indices = np.random.permutation(n_samples)
+        for start in range(0, n_samples, batch_size):
+            batch_inds = indices[start : start + batch_size]
+            yield ValueFitSamples(
+                observations={key: self.to_torch(self.observations[key][batch_inds]) for key in observation_keys},
+                actions=self.to_torch(self.actions[batch_inds]),
+                returns=self.to_torch(self.returns[batch_inds].flatten()),
+                trainee_features=self.to_torch(self.trainee_features[batch_inds]),
+            )
 
     def _get_samples(  # type: ignore[override]
         self,

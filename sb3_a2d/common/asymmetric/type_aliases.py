@@ -27,3 +27,20 @@ class A2DRolloutBufferSamples(NamedTuple):
     trainee_distribution_params: th.Tensor
     #: The trainee's features at the rollout, if the buffer stores them (else no columns)
     trainee_features: th.Tensor
+
+
+class ValueFitSamples(NamedTuple):
+    """A minibatch of the value functions' regression on the returns: only the fields it reads.
+
+    ``observations`` holds only the keys the value functions read.
+    """
+
+    observations: TensorDict
+    actions: th.Tensor
+    returns: th.Tensor
+    #: The trainee's features at the rollout, if the buffer stores them (else no columns)
+    trainee_features: th.Tensor
+
+
+#: What the value functions' fit reads: a minibatch of the expert's update, or one of the fit alone
+ValueBatch = A2DRolloutBufferSamples | ValueFitSamples
