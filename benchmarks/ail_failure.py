@@ -22,10 +22,10 @@ import time
 from typing import Any
 
 import numpy as np
-from cloning import clone_into_policy
 from jobs import read_rows, run_jobs
 
 from a2d_envs.gridworlds import shortest_path_actions
+from sb3_a2d.experiments.cloning import clone_into_policy
 
 TARGETS = {"TigerDoor": (-40.0, 5.5), "FrozenLake": (-20.0, 10.0)}
 
