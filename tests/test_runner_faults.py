@@ -344,6 +344,7 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
 COMMITTED_RESULTS = [
     ("gridworld", "gridworld"),
     ("gridworld", "a2d_targets"),
+    ("driving", "driving"),
     ("memory", "memory"),
     ("memory_driving", "memory_driving"),
     ("external", "external"),
