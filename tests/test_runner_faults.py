@@ -353,14 +353,19 @@ COMMITTED_RESULTS = [
 
 @pytest.mark.parametrize("suite, root", COMMITTED_RESULTS, ids=[root for _, root in COMMITTED_RESULTS])
 def test_committed_results_are_todays(suite, root):
-    """Every committed run was made with the hyperparameters today's entries (and, where the run recorded them, the
-    constructors' defaults) resolve to, so the report takes them without --allow-stale: a change of an entry or a
-    default that the committed results do not follow fails here, naming the runs and the keys."""
+    """Every committed run records its provenance and the constructors' defaults, and was made with the
+    hyperparameters and defaults today's entries resolve to, so the report takes them without --allow-stale: a
+    change of an entry or a default that the committed results do not follow fails here, naming the runs and the
+    keys."""
     results = REPO / "results" / root
     if not results.is_dir():
         pytest.skip(f"no committed results/{root} in this checkout")
     runs = storage.read_runs(results)
     assert len(runs) >= 10
+    unrecorded = [
+        run["folder"] for run in runs if not {"provenance", "hyperparams", "defaults"} <= set(run["result"] or {})
+    ]
+    assert not unrecorded, f"committed runs without provenance, hyperparameters or defaults: {unrecorded}"
     assert check_stale(runs, FAMILIES[suite], allow_stale=False) == 0
 
 
