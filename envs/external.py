@@ -41,6 +41,7 @@ def make_minigrid(
     observation_keys: Sequence[str] | None = None,
     state_frame: str = "egocentric",
     encoding: str = "scaled",
+    state_seen: bool = False,
     **env_kwargs: Any,
 ) -> MiniGridPrivileged:
     """Make a MiniGrid env and wrap it in :class:`~a2d_envs.wrappers.MiniGridPrivileged`.
@@ -56,6 +57,8 @@ def make_minigrid(
         (see :func:`~a2d_envs.wrappers.minigrid_state`)
     :param encoding: how the state and the symbolic view encode each cell, ``"scaled"`` or ``"one_hot"``
         (see :func:`~a2d_envs.wrappers.encode_minigrid_cells`)
+    :param state_seen: append the mask of the cells the agent has seen to the state (see
+        :class:`~a2d_envs.wrappers.MiniGridPrivileged`)
     :param env_kwargs: passed to the MiniGrid env (e.g. ``max_steps``, ``render_mode``)
     :return: the wrapped env
     """
@@ -80,6 +83,7 @@ def make_minigrid(
         n_stack=n_stack,
         state_frame=state_frame,
         encoding=encoding,
+        state_seen=state_seen,
     )
 
 
@@ -237,7 +241,9 @@ EXTERNAL_IDS: dict[str, tuple[str, dict[str, Any], int | None]] = {
     # The same task without the stack, for trainees with a memory of their own (RecurrentA2D, RecurrentPPO). The
     # choice rests on which of two fixed cells holds the object shown at a third: in the absolute frame those
     # are the same inputs in every episode, and one-hot cells make a key and a ball as different as any two
-    # objects (scaled, they differ by a tenth), for the state and the view alike
+    # objects (scaled, they differ by a tenth), for the state and the view alike. The state also tells which cells
+    # the agent has seen: a trainee that remembers must first look at the shown object, from where it stands when
+    # it starts, and only an expert that knows whether it has can show it to look before it walks on
     "a2d_envs/MiniGrid-MemoryS7-View3-v0": (
         _MINIGRID,
         {
@@ -246,6 +252,7 @@ EXTERNAL_IDS: dict[str, tuple[str, dict[str, Any], int | None]] = {
             "actions": NAVIGATION_ACTIONS,
             "state_frame": "absolute",
             "encoding": "one_hot",
+            "state_seen": True,
         },
         None,
     ),

@@ -414,7 +414,9 @@ def _minigrid_state_grid_shape(width: int, height: int, frame: str = "egocentric
     return side, side
 
 
-def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric", encoding: str = "scaled") -> np.ndarray:
+def minigrid_state(
+    unwrapped: gym.Env, frame: str = "egocentric", encoding: str = "scaled", seen: np.ndarray | None = None
+) -> np.ndarray:
     """The full MiniGrid state as a flat ``float32`` vector in [0, 1].
 
     Made of three parts, each cell's MiniGrid encoding given as ``encoding`` says (:func:`encode_minigrid_cells`):
@@ -434,13 +436,17 @@ def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric", encoding: str 
     - the agent's direction, one-hot (4), in both frames;
     - the carried object's encoding (one cell's values; zeros when nothing is carried): picking an object up
       removes it from the grid (``agent.carrying`` holds it), so without this part a key in hand would be
-      indistinguishable from no key.
+      indistinguishable from no key;
+    - with ``seen`` given, the mask of the cells the agent has seen (1) or not (0), placed in the same frame as the
+      grid (``rows * columns`` values, after the carried object).
 
     :param unwrapped: a ``minigrid.minigrid_env.MiniGridEnv`` after reset
     :param frame: ``"egocentric"`` or ``"absolute"`` (see above)
     :param encoding: ``"scaled"`` or ``"one_hot"`` (see :func:`encode_minigrid_cells`)
+    :param seen: ``None``, or a boolean ``(width, height)`` array of the cells the agent has seen (as
+        :class:`MiniGridPrivileged` keeps it with ``state_seen=True``)
     :return: the state, of length ``(rows * columns + 1) * cell + 4`` (rows, columns: the grid, or the square around
-        it; cell: :func:`minigrid_cell_size`)
+        it; cell: :func:`minigrid_cell_size`), plus ``rows * columns`` with ``seen``
     """
     if frame not in MINIGRID_STATE_FRAMES:
         raise ValueError(f"frame must be one of {MINIGRID_STATE_FRAMES}, got {frame!r}")
@@ -449,20 +455,57 @@ def minigrid_state(unwrapped: gym.Env, frame: str = "egocentric", encoding: str 
     x, y = int(unwrapped.agent_pos[0]), int(unwrapped.agent_pos[1])
     direction_index = int(unwrapped.agent_dir)
     grid[x, y] = (_MINIGRID_AGENT_TYPE, 0, direction_index)
+    if seen is not None and seen.shape != grid.shape[:2]:
+        raise ValueError(f"seen must have the grid's shape {grid.shape[:2]} (width, height), got {seen.shape}")
     if frame == "egocentric":
-        side, _ = _minigrid_state_grid_shape(grid.shape[0], grid.shape[1], frame)
-        centre = side // 2
-        canvas = np.zeros((side, side, 3), dtype=grid.dtype)
-        canvas[centre - x : centre - x + grid.shape[0], centre - y : centre - y + grid.shape[1]] = grid
-        # MiniGrid's directions 0..3 are +x, +y, -x, -y; (3 - d) quarter turns bring direction d to -y
-        grid = np.rot90(canvas, (3 - direction_index) % _NUM_DIRECTIONS, axes=(0, 1))
+        grid = _egocentric(grid, x, y, direction_index)
+        if seen is not None:
+            seen = _egocentric(seen[:, :, None], x, y, direction_index)[:, :, 0]
     direction = np.zeros(_NUM_DIRECTIONS, dtype=np.float32)
     direction[direction_index] = 1.0
     if unwrapped.carrying is None:
         carried = np.zeros(minigrid_cell_size(encoding), dtype=np.float32)
     else:
         carried = encode_minigrid_cells(np.array(unwrapped.carrying.encode()), encoding)
-    return np.concatenate([encode_minigrid_cells(grid, encoding), direction, carried])
+    parts = [encode_minigrid_cells(grid, encoding), direction, carried]
+    if seen is not None:
+        parts.append(seen.astype(np.float32).ravel())
+    return np.concatenate(parts)
+
+
+def _egocentric(cells: np.ndarray, x: int, y: int, direction: int) -> np.ndarray:
+    """``cells`` (``width x height x channels``) placed in the egocentric square of :func:`minigrid_state`, with
+    the agent at ``(x, y)`` facing ``direction`` at its centre and the cells outside the grid zero."""
+    side, _ = _minigrid_state_grid_shape(cells.shape[0], cells.shape[1], "egocentric")
+    centre = side // 2
+    canvas = np.zeros((side, side, cells.shape[2]), dtype=cells.dtype)
+    canvas[centre - x : centre - x + cells.shape[0], centre - y : centre - y + cells.shape[1]] = cells
+    # MiniGrid's directions 0..3 are +x, +y, -x, -y; (3 - d) quarter turns bring direction d to -y
+    return np.rot90(canvas, (3 - direction) % _NUM_DIRECTIONS, axes=(0, 1))
+
+
+def minigrid_visible_cells(unwrapped: gym.Env, image: np.ndarray) -> list[tuple[int, int]]:
+    """The grid cells shown in the agent's partial view ``image`` (MiniGrid's ``obs["image"]``).
+
+    A cell of the view is shown unless MiniGrid marks it unseen (object type 0: hidden behind a wall or a closed
+    door); cells of the view that lie outside the grid are left out.
+
+    :param unwrapped: the ``minigrid.minigrid_env.MiniGridEnv`` that returned ``image``, not stepped since
+    :param image: its ``agent_view_size x agent_view_size x 3`` view
+    :return: the ``(x, y)`` grid coordinates of the shown cells
+    """
+    size = int(unwrapped.agent_view_size)
+    (ax, ay), (dx, dy), (rx, ry) = unwrapped.agent_pos, unwrapped.dir_vec, unwrapped.right_vec
+    # The view's top-left corner, and the inverse of MiniGridEnv.get_view_coords (the view's axes are the agent's
+    # right and its back, both unit vectors of the grid)
+    top_x = ax + dx * (size - 1) - rx * (size // 2)
+    top_y = ay + dy * (size - 1) - ry * (size // 2)
+    cells = []
+    for vx, vy in zip(*np.nonzero(image[:, :, 0])):
+        x, y = int(top_x + vx * rx - vy * dx), int(top_y + vx * ry - vy * dy)
+        if 0 <= x < unwrapped.width and 0 <= y < unwrapped.height:
+            cells.append((x, y))
+    return cells
 
 
 def minigrid_symbolic_view(obs: dict[str, Any], encoding: str = "scaled") -> np.ndarray:
@@ -512,6 +555,13 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         egocentric one is the default
     :param encoding: how the state and the symbolic view encode each cell, ``"scaled"`` (MiniGrid's integers
         divided by 10) or ``"one_hot"``; see :func:`encode_minigrid_cells` for when the second is needed
+    :param state_seen: append to the state the mask of the cells the agent has seen since the reset
+        (:func:`minigrid_state`'s ``seen``). The grid alone is Markov for the env but not for what a trainee with a
+        memory knows: standing where it started, facing the same way, such a trainee acts one way before it has
+        looked at a cue and another way after, and an expert that cannot tell the two apart cannot show it
+        either. With the mask, the expert's state tells what the trainee can have seen, as the button flag of
+        ``TigerDoorMemory``'s state does. A feed-forward or frame-stacked trainee forgets what the mask keeps,
+        so the mask is for recurrent trainees.
     """
 
     def __init__(
@@ -524,6 +574,7 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         n_stack: int = 1,
         state_frame: str = "egocentric",
         encoding: str = "scaled",
+        state_seen: bool = False,
     ) -> None:
         import_minigrid()
         from minigrid.minigrid_env import MiniGridEnv
@@ -563,7 +614,11 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         grid = env.unwrapped.grid
         rows, columns = _minigrid_state_grid_shape(grid.width, grid.height, state_frame)
         cell_size = minigrid_cell_size(encoding)
-        state_size = (rows * columns + 1) * cell_size + _NUM_DIRECTIONS
+        if not isinstance(state_seen, (bool, np.bool_)):
+            raise ValueError(f"state_seen must be True or False, got {state_seen!r}")
+        self.state_seen = bool(state_seen)
+        self._seen = np.zeros((grid.width, grid.height), dtype=bool)
+        state_size = (rows * columns + 1) * cell_size + _NUM_DIRECTIONS + (rows * columns if self.state_seen else 0)
         state_space = spaces.Box(0.0, 1.0, (state_size,), dtype=np.float32)
         if view == "rgb":
             env = RGBImgPartialObsWrapper(env, tile_size=self.tile_size)
@@ -584,8 +639,20 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
         )
         self.action_space = spaces.Discrete(len(self.actions))
 
+    def _observation(self, obs: Any, reset: bool) -> dict[str, Any]:
+        if self.state_seen:
+            unwrapped = self.env.unwrapped
+            if reset:
+                self._seen = np.zeros((unwrapped.width, unwrapped.height), dtype=bool)
+            # MiniGrid's symbolic view; the RGB view draws the same cells
+            image = obs["image"] if self.view == "symbolic" else unwrapped.gen_obs()["image"]
+            for x, y in minigrid_visible_cells(unwrapped, image):
+                self._seen[x, y] = True
+        return super()._observation(obs, reset)
+
     def _state(self, obs: Any) -> np.ndarray:
-        return minigrid_state(self.env.unwrapped, self.state_frame, self.encoding)
+        seen = self._seen if self.state_seen else None
+        return minigrid_state(self.env.unwrapped, self.state_frame, self.encoding, seen)
 
     def _view(self, obs: dict[str, Any]) -> np.ndarray:
         if self.view == "rgb":

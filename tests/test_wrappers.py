@@ -32,6 +32,7 @@ from a2d_envs.wrappers import (
     import_minigrid,
     minigrid_cell_size,
     minigrid_state,
+    minigrid_visible_cells,
 )
 
 LAVA_GAP = "a2d_envs/MiniGrid-LavaGapS7-View3-v0"
@@ -64,10 +65,10 @@ SPEC: dict[str, tuple[str, dict[str, tuple[tuple[int, ...], Any]], spaces.Space]
     ),
     MEMORY: ("view", {"state": ((13 * 13 * 3 + 7,), np.float32), "view": ((4 * 31,), np.float32)}, spaces.Discrete(3)),
     # The grid as MiniGrid stores it (7 x 7) and the carried object, 21 one-hot values per cell (11 types, 6
-    # colours, 4 states), and the direction
+    # colours, 4 states), the direction, and the mask of the cells seen (7 x 7)
     MEMORY_ONE_FRAME: (
         "view",
-        {"state": (((7 * 7 + 1) * 21 + 4,), np.float32), "view": ((9 * 21 + 4,), np.float32)},
+        {"state": (((7 * 7 + 1) * 21 + 4 + 7 * 7,), np.float32), "view": ((9 * 21 + 4,), np.float32)},
         spaces.Discrete(3),
     ),
     CARTPOLE: ("view", {"state": ((4,), np.float32), "view": ((4 * 2,), np.float32)}, spaces.Discrete(2)),
@@ -430,8 +431,9 @@ def test_minigrid_one_hot_encoding_holds_the_scaled_one(env_id, frame):
 
     cell = minigrid_cell_size("one_hot")
     assert cell == len(OBJECT_TO_IDX) + len(COLOR_TO_IDX) + 4  # states: open, closed, locked; the agent's 4 directions
-    scaled = make(env_id, state_frame=frame, encoding="scaled")
-    one_hot = make(env_id, state_frame=frame, encoding="one_hot")
+    # (without the Memory id's mask of the cells seen, which test_state_seen_is_the_cells_seen_since_the_reset checks)
+    scaled = make(env_id, state_frame=frame, encoding="scaled", state_seen=False)
+    one_hot = make(env_id, state_frame=frame, encoding="one_hot", state_seen=False)
     n_cells = (scaled.observation_space["state"].shape[0] - 7) // 3
     assert one_hot.observation_space["state"].shape == ((n_cells + 1) * cell + 4,)
     assert one_hot.observation_space["view"].shape == (9 * cell + 4,)
@@ -580,6 +582,99 @@ def test_memory_view_stacks_four_frames():
     for t, obs in enumerate(stacked):
         np.testing.assert_array_equal(obs["view"], np.concatenate(history[t : t + 4]))
         np.testing.assert_array_equal(obs["state"], frames[t]["state"])
+
+
+def _visible_cells_by_minigrid(unwrapped: Any, image: np.ndarray) -> set[tuple[int, int]]:
+    # MiniGrid's own map from the grid to the view (relative_coords), over every cell of the grid
+    cells = set()
+    for x in range(unwrapped.width):
+        for y in range(unwrapped.height):
+            view_cell = unwrapped.relative_coords(x, y)
+            if view_cell is not None and image[view_cell[0], view_cell[1], 0] != 0:
+                cells.add((x, y))
+    return cells
+
+
+@pytest.mark.parametrize("env_id", ("MiniGrid-MemoryS7-v0", "MiniGrid-DoorKey-5x5-v0", "MiniGrid-LavaCrossingS9N1-v0"))
+@pytest.mark.parametrize("view_size", (3, 5))
+def test_visible_cells_are_minigrids(env_id, view_size):
+    pytest.importorskip("minigrid")
+    env = gym.make(env_id, agent_view_size=view_size).unwrapped
+    rng = np.random.default_rng(view_size)
+    compared = 0
+    for episode in range(10):
+        obs, _ = env.reset(seed=episode)
+        for _ in range(25):
+            cells = minigrid_visible_cells(env, obs["image"])
+            assert len(cells) == len(set(cells))
+            assert set(cells) == _visible_cells_by_minigrid(env, obs["image"])
+            compared += len(cells)
+            obs, _, terminated, truncated, _ = env.step(int(rng.integers(3)))
+            if terminated or truncated:
+                break
+    assert compared > 500
+
+
+@pytest.mark.parametrize("frame", MINIGRID_STATE_FRAMES)
+def test_state_seen_is_the_cells_seen_since_the_reset(frame):
+    pytest.importorskip("minigrid")
+    env = make("a2d_envs/MiniGrid-MemoryS7-View3-v0", state_frame=frame, observation_keys=["state"])
+    without = make("a2d_envs/MiniGrid-MemoryS7-View3-v0", state_frame=frame, state_seen=False)
+    unwrapped = env.unwrapped
+    side = 7 if frame == "absolute" else 13
+    rng = np.random.default_rng(0)
+    for episode in range(4):
+        obs, _ = env.reset(seed=episode)
+        other, _ = without.reset(seed=episode)
+        seen: set[tuple[int, int]] = set()
+        for _ in range(30):
+            seen |= _visible_cells_by_minigrid(unwrapped, unwrapped.gen_obs()["image"])
+            mask = np.zeros((7, 7), dtype=bool)
+            mask[tuple(np.array(sorted(seen)).T)] = True
+            if frame == "egocentric":
+                x, y = unwrapped.agent_pos
+                canvas = np.zeros((side, side), dtype=bool)
+                canvas[side // 2 - x : side // 2 - x + 7, side // 2 - y : side // 2 - y + 7] = mask
+                mask = np.rot90(canvas, (3 - unwrapped.agent_dir) % 4)
+            # The state without the mask, then the mask in the grid's frame
+            np.testing.assert_array_equal(obs["state"][: -side * side], other["state"])
+            np.testing.assert_array_equal(obs["state"][-side * side :], mask.ravel().astype(np.float32))
+            action = int(rng.integers(3))
+            obs, _, terminated, truncated, _ = env.step(action)
+            other, *_ = without.step(action)
+            if terminated or truncated:
+                break
+
+
+def test_state_seen_tells_whether_the_shown_object_was_seen():
+    # MiniGrid's Memory: from the second cell of the start room the agent faces the junction and cannot see the
+    # shown object behind it; turning round shows it, turning back brings the agent where it started, facing the
+    # same way: the grid is the same, the mask is not
+    pytest.importorskip("minigrid")
+    env = make("a2d_envs/MiniGrid-MemoryS7-View3-v0")
+    for seed in range(100):
+        obs, _ = env.reset(seed=seed)
+        if tuple(env.unwrapped.agent_pos) == (2, 3):
+            break
+    shown = 1 * 7 + 2  # the shown object's cell (1, 2), in the absolute mask's (x, y) order
+    assert obs["state"][-49 + shown] == 0.0
+    turned = obs
+    for action in (0, 0, 1, 1):  # left twice (facing the start room's back wall), then right twice
+        turned, *_ = env.step(action)
+    assert tuple(env.unwrapped.agent_pos) == (2, 3) and env.unwrapped.agent_dir == 0
+    np.testing.assert_array_equal(turned["state"][:-49], obs["state"][:-49])
+    np.testing.assert_array_equal(turned["view"], obs["view"])
+    assert turned["state"][-49 + shown] == 1.0
+
+
+def test_state_seen_is_checked():
+    pytest.importorskip("minigrid")
+    with pytest.raises(ValueError, match="state_seen must be True or False"):
+        make_minigrid("MiniGrid-MemoryS7-v0", state_seen="yes")
+    env = gym.make("MiniGrid-MemoryS7-v0", agent_view_size=3).unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="seen must have the grid's shape"):
+        minigrid_state(env, seen=np.zeros((3, 3), dtype=bool))
 
 
 # ----- hidden velocities -----
