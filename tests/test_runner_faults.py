@@ -259,8 +259,9 @@ def test_a_spec_without_interactions_is_refused(tmp_path):
 
 def test_result_records_provenance_and_resolved_hyperparameters(finished_run):
     result = assert_complete(finished_run)
-    for key in ("spec", "algo", "hyperparams", "env_settings", "run_arguments", "provenance", "progress"):
+    for key in ("spec", "algo", "hyperparams", "env_settings", "env_registration", "run_arguments", "provenance"):
         assert key in result
+    assert "progress" in result
     provenance = result["provenance"]
     for key in ("git_commit", "git_dirty", "package_version", "versions", "cpu_count", "started_at", "finished_at"):
         assert key in provenance
@@ -324,6 +325,20 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     with pytest.raises(SystemExit, match=f"{copied}: clip_range\n"):
         main(report)
     del result["defaults"]
+    (copied / "result.json").write_text(json.dumps(result))
+    main(report)
+    # So is another registration of the env (what the package's ids pass their wrappers); a run that recorded
+    # none is compared without it
+    assert result["env_registration"] == {
+        "entry_point": "a2d_envs.gridworlds:TigerDoorEnv",
+        "kwargs": {},
+        "max_episode_steps": None,
+    }
+    result["env_registration"]["kwargs"] = {"slip_probability": 0.1}
+    (copied / "result.json").write_text(json.dumps(result))
+    with pytest.raises(SystemExit, match=f"{copied}: env.registration.kwargs\n"):
+        main(report)
+    del result["env_registration"]
     (copied / "result.json").write_text(json.dumps(result))
     main(report)
     result["hyperparams"]["gamma"] = 0.5

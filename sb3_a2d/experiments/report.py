@@ -67,9 +67,11 @@ def staleness(run: dict[str, Any], family: Family, today: dict[tuple, Any]) -> l
     key = (run["env"], method, repr(overrides))
     if key not in today:
         today[key] = resolve(family.name, run["env"], method, overrides).record()
-    # Constructor defaults are compared where the run recorded them
-    with_defaults = "defaults" in result
-    return differing_hyperparams(comparable(result, with_defaults), comparable(today[key], with_defaults))
+    # Constructor defaults and the env's registration are compared where the run recorded them
+    with_defaults, with_registration = "defaults" in result, "env_registration" in result
+    return differing_hyperparams(
+        comparable(result, with_defaults, with_registration), comparable(today[key], with_defaults, with_registration)
+    )
 
 
 def check_stale(runs: list[dict[str, Any]], family: Family, allow_stale: bool) -> int:

@@ -218,7 +218,7 @@ class Resolved:
     def record(self) -> dict[str, Any]:
         """What ``result.json`` records of them, JSON-safe: ``algo``, ``hyperparams`` (the entry's),
         ``defaults`` (the constructor's defaults of every other argument, so that a changed default shows as a
-        changed setting) and ``env_settings``."""
+        changed setting), ``env_settings`` and ``env_registration`` (:func:`env_registration`)."""
         config = self.config
         return {
             "algo": self.algo,
@@ -237,7 +237,24 @@ class Resolved:
                     "vec_env_wrapper": config.vec_env_wrapper,
                 }
             ),
+            "env_registration": env_registration(config.env_id),
         }
+
+
+def env_registration(env_id: str) -> dict[str, Any]:
+    """How Gymnasium makes ``env_id`` today, JSON-safe: its entry point, the keyword arguments its registration
+    passes and its time limit. The package's ids configure their wrappers there (e.g. what the privileged state
+    holds), so a run made under another registration was made on another env.
+
+    :param env_id: A registered Gymnasium id
+    :return: ``entry_point``, ``kwargs`` and ``max_episode_steps``
+    """
+    import gymnasium as gym
+
+    spec = gym.spec(env_id)
+    return jsonable(
+        {"entry_point": spec.entry_point, "kwargs": spec.kwargs, "max_episode_steps": spec.max_episode_steps}
+    )
 
 
 def resolve(suite: str, env: str, method: str, overrides: Sequence[tuple[str, Any]] = ()) -> Resolved:
@@ -286,21 +303,26 @@ def current_names(algo: str | None, hyperparams: dict[str, Any]) -> tuple[str | 
     return "a2d_trpo", {_RENAMED_FOR_TRPO.get(key, key): value for key, value in hyperparams.items()}
 
 
-def comparable(record: dict[str, Any], with_defaults: bool = True) -> dict[str, Any]:
-    """A result's recorded hyperparameters as one flat dict (env settings as ``env.<key>``), for comparisons;
-    names that have changed since it was recorded are today's (:func:`current_names`).
+def comparable(record: dict[str, Any], with_defaults: bool = True, with_registration: bool = True) -> dict[str, Any]:
+    """A result's recorded hyperparameters as one flat dict (env settings as ``env.<key>``, the env's registration
+    as ``env.registration.<key>``), for comparisons; names that have changed since it was recorded are today's
+    (:func:`current_names`).
 
     :param record: What :meth:`Resolved.record` gave (a ``result.json``)
     :param with_defaults: Whether to include the constructor's defaults it recorded (results made before they were
         recorded have none: compare them without)
+    :param with_registration: Whether to include the env's registration it recorded (the same for results made
+        before registrations were recorded)
     """
     algo, hyperparams = current_names(record.get("algo"), record.get("hyperparams", {}))
     defaults = record.get("defaults", {}) if with_defaults else {}
+    registration = record.get("env_registration", {}) if with_registration else {}
     return {
         "algo": algo,
         **{key: value for key, value in defaults.items() if key not in hyperparams},
         **hyperparams,
         **{f"env.{key}": value for key, value in record.get("env_settings", {}).items()},
+        **{f"env.registration.{key}": value for key, value in registration.items()},
     }
 
 
