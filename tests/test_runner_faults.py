@@ -311,21 +311,25 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     report = ["report", "--suite", "gridworld", "--results", str(results), "--out", str(tmp_path / "report")]
     main(report)  # today's entries: not stale
     result = json.loads((copied / "result.json").read_text())
+
+    def rewrite() -> None:
+        (copied / "result.json").write_text(json.dumps(result))
+
     today = {key: result["hyperparams"][key] for key in ("gamma", "batch_size")}
     result["hyperparams"]["gamma"] = 0.5
     result["hyperparams"]["batch_size"] = 7
-    (copied / "result.json").write_text(json.dumps(result))
+    rewrite()
     with pytest.raises(SystemExit, match=f"{copied}: batch_size, gamma\n.*--allow-stale"):
         main(report)
     # A default that changed since the run is a changed setting too; a run that recorded no defaults (made before
     # they were recorded) is compared on its entry alone
     result["hyperparams"].update(today)
     result["defaults"]["clip_range"] = 0.1
-    (copied / "result.json").write_text(json.dumps(result))
+    rewrite()
     with pytest.raises(SystemExit, match=f"{copied}: clip_range\n"):
         main(report)
     del result["defaults"]
-    (copied / "result.json").write_text(json.dumps(result))
+    rewrite()
     main(report)
     # So is another registration of the env (what the package's ids pass their wrappers); a run that recorded
     # none is compared without it
@@ -335,15 +339,15 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
         "max_episode_steps": None,
     }
     result["env_registration"]["kwargs"] = {"slip_probability": 0.1}
-    (copied / "result.json").write_text(json.dumps(result))
+    rewrite()
     with pytest.raises(SystemExit, match=f"{copied}: env.registration.kwargs\n"):
         main(report)
     del result["env_registration"]
-    (copied / "result.json").write_text(json.dumps(result))
+    rewrite()
     main(report)
     result["hyperparams"]["gamma"] = 0.5
     result["hyperparams"]["batch_size"] = 7
-    (copied / "result.json").write_text(json.dumps(result))
+    rewrite()
     files = main([*report, "--allow-stale"])
     table = (tmp_path / "report" / "gridworld.md").read_text()
     assert tmp_path / "report" / "gridworld.md" in files
