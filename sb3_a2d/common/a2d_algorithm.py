@@ -751,9 +751,9 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         return batch.actions
 
     def _parameters_of(self, module: th.nn.Module) -> list[th.nn.Parameter]:
-        """``module.parameters()`` as a list, listed once per module: walking the module tree costs about as much as
-        clipping a small network's gradients, and A2D clips hundreds of times per iteration. A module's parameters
-        are fixed once it is built (loading and moving it change their values in place)."""
+        """``module.parameters()`` as a list, listed once per module rather than by walking its module tree at each of
+        the hundreds of clipped steps per iteration. A module's parameters are fixed once it is built (loading and
+        moving it change their values in place)."""
         params = self._parameter_lists.get(module)
         if params is None:
             params = self._parameter_lists[module] = list(module.parameters())
