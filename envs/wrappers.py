@@ -500,12 +500,10 @@ def minigrid_visible_cells(unwrapped: gym.Env, image: np.ndarray) -> list[tuple[
     # right and its back, both unit vectors of the grid)
     top_x = ax + dx * (size - 1) - rx * (size // 2)
     top_y = ay + dy * (size - 1) - ry * (size // 2)
-    cells = []
-    for vx, vy in zip(*np.nonzero(image[:, :, 0])):
-        x, y = int(top_x + vx * rx - vy * dx), int(top_y + vx * ry - vy * dy)
-        if 0 <= x < unwrapped.width and 0 <= y < unwrapped.height:
-            cells.append((x, y))
-    return cells
+    view_x, view_y = np.nonzero(image[:, :, 0])
+    x, y = top_x + view_x * rx - view_y * dx, top_y + view_x * ry - view_y * dy
+    inside = (x >= 0) & (x < unwrapped.width) & (y >= 0) & (y < unwrapped.height)
+    return list(zip(x[inside].tolist(), y[inside].tolist()))
 
 
 def minigrid_symbolic_view(obs: dict[str, Any], encoding: str = "scaled") -> np.ndarray:
@@ -646,8 +644,9 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
                 self._seen = np.zeros((unwrapped.width, unwrapped.height), dtype=bool)
             # MiniGrid's symbolic view; the RGB view draws the same cells
             image = obs["image"] if self.view == "symbolic" else unwrapped.gen_obs()["image"]
-            for x, y in minigrid_visible_cells(unwrapped, image):
-                self._seen[x, y] = True
+            cells = minigrid_visible_cells(unwrapped, image)
+            if cells:
+                self._seen[tuple(np.array(cells).T)] = True
         return super()._observation(obs, reset)
 
     def _state(self, obs: Any) -> np.ndarray:
