@@ -484,7 +484,7 @@ def _egocentric(cells: np.ndarray, x: int, y: int, direction: int) -> np.ndarray
     return np.rot90(canvas, (3 - direction) % _NUM_DIRECTIONS, axes=(0, 1))
 
 
-def minigrid_visible_cells(unwrapped: gym.Env, image: np.ndarray) -> list[tuple[int, int]]:
+def minigrid_visible_cells(unwrapped: gym.Env, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The grid cells shown in the agent's partial view ``image`` (MiniGrid's ``obs["image"]``).
 
     A cell of the view is shown unless MiniGrid marks it unseen (object type 0: hidden behind a wall or a closed
@@ -492,7 +492,8 @@ def minigrid_visible_cells(unwrapped: gym.Env, image: np.ndarray) -> list[tuple[
 
     :param unwrapped: the ``minigrid.minigrid_env.MiniGridEnv`` that returned ``image``, not stepped since
     :param image: its ``agent_view_size x agent_view_size x 3`` view
-    :return: the ``(x, y)`` grid coordinates of the shown cells
+    :return: the shown cells' grid coordinates, as an array of ``x`` and one of ``y`` (so ``grid[x, y]`` indexes
+        them)
     """
     size = int(unwrapped.agent_view_size)
     (ax, ay), (dx, dy), (rx, ry) = unwrapped.agent_pos, unwrapped.dir_vec, unwrapped.right_vec
@@ -503,7 +504,7 @@ def minigrid_visible_cells(unwrapped: gym.Env, image: np.ndarray) -> list[tuple[
     view_x, view_y = np.nonzero(image[:, :, 0])
     x, y = top_x + view_x * rx - view_y * dx, top_y + view_x * ry - view_y * dy
     inside = (x >= 0) & (x < unwrapped.width) & (y >= 0) & (y < unwrapped.height)
-    return list(zip(x[inside].tolist(), y[inside].tolist()))
+    return x[inside], y[inside]
 
 
 def minigrid_symbolic_view(obs: dict[str, Any], encoding: str = "scaled") -> np.ndarray:
@@ -644,9 +645,7 @@ class MiniGridPrivileged(_PrivilegedDictWrapper):
                 self._seen = np.zeros((unwrapped.width, unwrapped.height), dtype=bool)
             # MiniGrid's symbolic view; the RGB view draws the same cells
             image = obs["image"] if self.view == "symbolic" else unwrapped.gen_obs()["image"]
-            cells = minigrid_visible_cells(unwrapped, image)
-            if cells:
-                self._seen[tuple(np.array(cells).T)] = True
+            self._seen[minigrid_visible_cells(unwrapped, image)] = True
         return super()._observation(obs, reset)
 
     def _state(self, obs: Any) -> np.ndarray:

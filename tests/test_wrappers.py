@@ -605,7 +605,7 @@ def test_visible_cells_are_minigrids(env_id, view_size):
     for episode in range(10):
         obs, _ = env.reset(seed=episode)
         for _ in range(25):
-            cells = minigrid_visible_cells(env, obs["image"])
+            cells = list(zip(*(coordinates.tolist() for coordinates in minigrid_visible_cells(env, obs["image"]))))
             assert len(cells) == len(set(cells))
             assert set(cells) == _visible_cells_by_minigrid(env, obs["image"])
             compared += len(cells)
@@ -656,6 +656,8 @@ def test_state_seen_tells_whether_the_shown_object_was_seen():
         obs, _ = env.reset(seed=seed)
         if tuple(env.unwrapped.agent_pos) == (2, 3):
             break
+    else:
+        pytest.fail("no reset of the first 100 seeds starts the agent at (2, 3)")
     shown = 1 * 7 + 2  # the shown object's cell (1, 2), in the absolute mask's (x, y) order
     assert obs["state"][-49 + shown] == 0.0
     turned = obs
