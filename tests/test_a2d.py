@@ -866,21 +866,6 @@ def test_gradient_clipping_of_mixed_dtypes_is_torchs():
     assert th.linalg.vector_norm(th.stack([p.grad.norm().float() for p in ours])).item() == pytest.approx(0.5, 1e-4)
 
 
-def test_parameter_lists_are_listed_once_per_module(tmp_path):
-    """The clipped parameters are each network's own, listed once; a loaded model lists its new networks'."""
-    model = A2D("MultiInputPolicy", tiger_door(), seed=0, **COMPACT)
-    expert_params = model._parameters_of(model.expert)
-    assert model._parameters_of(model.expert) is expert_params
-    assert [id(param) for param in expert_params] == [id(param) for param in model.expert.parameters()]
-    assert not {id(param) for param in expert_params} & {id(param) for param in model._parameters_of(model.trainee)}
-    model.save(tmp_path / "model")
-    loaded = A2D.load(tmp_path / "model", env=tiger_door())
-    assert [id(param) for param in loaded._parameters_of(loaded.expert)] == [
-        id(param) for param in loaded.expert.parameters()
-    ]
-    assert all(id(param) not in {id(p) for p in expert_params} for param in loaded.expert.parameters())
-
-
 @ALGOS
 def test_ail_mode_with_frozen_expert(tmp_path, algo):
     # The teacher's file is read whichever expert update saved it

@@ -226,7 +226,7 @@ class A2D(A2DAlgorithm):
                     break
                 loss = policy_loss + ent_coef * entropy_loss + self.vf_coef * value_loss
                 trainee_value_loss = self._backward_with_trainee_critic(loss, batch)
-                self._clip_gradients(self._parameters_of(self.expert))
+                self._clip_gradients(self.expert.parameters())
                 self.expert.optimizer.step()
                 self._step_trainee_critics(batch, trainee_value_loss)
 

@@ -291,7 +291,7 @@ class A2DTRPO(A2DAlgorithm):
                 # The actor moved in its trust region already: keep value gradients off shared parameters
                 for param in params:
                     param.grad = None
-                self._clip_gradients(self._parameters_of(self.expert))
+                self._clip_gradients(self.expert.parameters())
                 self.expert.optimizer.step()
                 self._step_trainee_critics(minibatch, trainee_value_loss)
                 value_losses.append(value_loss.item())

@@ -10,7 +10,6 @@ import copy
 import json
 import pathlib
 import warnings
-import weakref
 import zipfile
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, ClassVar, TypeVar
@@ -430,9 +429,6 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         self.policy = self.policy.to(self.device)
         self.expert = self.policy.expert
         self.trainee = self.policy.trainee
-        self._parameter_lists: weakref.WeakKeyDictionary[th.nn.Module, list[th.nn.Parameter]] = (
-            weakref.WeakKeyDictionary()
-        )
 
         self._check_policy_classes()
         # Only the keys that some network reads are stored
@@ -750,15 +746,6 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             return batch.actions.long().flatten()
         return batch.actions
 
-    def _parameters_of(self, module: th.nn.Module) -> list[th.nn.Parameter]:
-        """``module.parameters()`` as a list, listed once per module rather than by walking its module tree at each of
-        the hundreds of clipped steps per iteration. A module's parameters are fixed once it is built (loading and
-        moving it change their values in place)."""
-        params = self._parameter_lists.get(module)
-        if params is None:
-            params = self._parameter_lists[module] = list(module.parameters())
-        return params
-
     def _clip_gradients(self, parameters: Iterable[th.nn.Parameter]) -> None:
         """Scale the gradients of ``parameters`` to a total 2-norm of at most ``max_grad_norm`` (SB3's clipping),
         for the same numbers as ``th.nn.utils.clip_grad_norm_``. Where every gradient has one device and dtype (as
@@ -804,7 +791,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         of Q(b, a) (with ``use_q``)."""
         if trainee_value_loss is None:
             return
-        self._clip_gradients(self._parameters_of(self.trainee))
+        self._clip_gradients(self.trainee.parameters())
         self.trainee.optimizer.step()
         self._trainee_value_losses.append(trainee_value_loss.item())
         if self.use_q:
@@ -813,7 +800,7 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             q_loss = F.mse_loss(batch.returns, self.policy.trainee_q(trainee_obs, batch.actions))
             self.q_optimizer.zero_grad()
             q_loss.backward()
-            self._clip_gradients(self._parameters_of(self.policy.trainee_q))
+            self._clip_gradients(self.policy.trainee_q.parameters())
             self.q_optimizer.step()
             self._q_losses.append(q_loss.item())
 
@@ -1060,7 +1047,6 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             "_trainee_value_losses",
             "_q_losses",
             "_pretrained_expert",
-            "_parameter_lists",
         ]
 
     def _get_torch_save_params(self) -> tuple[list[str], list[str]]:

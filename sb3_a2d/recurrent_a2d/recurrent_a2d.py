@@ -203,7 +203,7 @@ class RecurrentA2D(A2D):
                 value_loss = th.sum(batch.mask * (batch.returns - values) ** 2) / th.sum(batch.mask)
                 self.trainee.optimizer.zero_grad()
                 value_loss.backward()
-                self._clip_gradients(self._parameters_of(self.trainee))
+                self._clip_gradients(self.trainee.parameters())
                 self.trainee.optimizer.step()
                 self._trainee_value_losses.append(value_loss.item())
 
