@@ -605,7 +605,8 @@ def test_visible_cells_are_minigrids(env_id, view_size):
     for episode in range(10):
         obs, _ = env.reset(seed=episode)
         for _ in range(25):
-            cells = list(zip(*(coordinates.tolist() for coordinates in minigrid_visible_cells(env, obs["image"]))))
+            x, y = minigrid_visible_cells(env, obs["image"])
+            cells = list(zip(x.tolist(), y.tolist()))
             assert len(cells) == len(set(cells))
             assert set(cells) == _visible_cells_by_minigrid(env, obs["image"])
             compared += len(cells)
