@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor
 
 from sb3_a2d import A2D
-from sb3_a2d.common.torch_layers import SmallCNN, SmallCNNCombinedExtractor
+from sb3_a2d.common.torch_layers import KeywiseExtractor, SmallCNN, SmallCNNCombinedExtractor
 
 
 def test_small_cnn_shapes_and_patch_embedding():
@@ -50,3 +51,86 @@ def test_a2d_trainee_uses_the_small_cnn_by_dotted_path():
     obs, _ = env.reset(seed=0)
     action, _ = model.predict(obs)
     assert env.action_space.contains(int(action))
+
+
+def _image_and_vector_space() -> spaces.Dict:
+    return spaces.Dict(
+        {
+            "image": spaces.Box(0, 255, (3, 42, 42), dtype=np.uint8),
+            "state": spaces.Box(-1, 1, (300,), dtype=np.float32),
+            "view": spaces.Discrete(5),
+        }
+    )
+
+
+def test_keywise_extractor_gives_each_key_its_own_units():
+    space = _image_and_vector_space()
+    extractor = KeywiseExtractor(space, trunk_dim=16, combined_extractor_class=SmallCNNCombinedExtractor)
+    assert extractor.features_dim == 3 * 16
+    assert [trunk[0].in_features for trunk in extractor.trunks.values()] == [128, 300, 5]  # the CNN's, flat, one-hot
+    rng = np.random.default_rng(0)
+    observation = {
+        "image": th.as_tensor(rng.random((4, 3, 42, 42)), dtype=th.float32),
+        "state": th.as_tensor(rng.random((4, 300)), dtype=th.float32),
+        "view": th.eye(5)[:4],
+    }
+    before = extractor(observation)
+    assert before.shape == (4, 48)
+    observation["state"] = observation["state"] + 1.0
+    after = extractor(observation)
+    # Keys in the space's order (image, state, view): only the state's block moves with the state
+    assert th.equal(after[:, :16], before[:, :16]) and th.equal(after[:, 32:], before[:, 32:])
+    assert not th.allclose(after[:, 16:32], before[:, 16:32])
+
+
+def test_keywise_extractor_refuses_an_extractor_without_per_key_modules():
+    class Flat(BaseFeaturesExtractor):
+        def __init__(self, observation_space: spaces.Dict) -> None:
+            super().__init__(observation_space, 8)
+
+    with pytest.raises(TypeError, match=r"one module per key.*expert_trunk_dim=None"):
+        KeywiseExtractor(_image_and_vector_space(), combined_extractor_class=Flat)
+
+
+def _tiger_door(keys):
+    import gymnasium as gym
+
+    import a2d_envs  # noqa: F401
+
+    return gym.make("a2d_envs/TigerDoor-v0", observation_keys=keys)
+
+
+def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
+    """An expert that reads the trainee's keys beside privileged ones has a KeywiseExtractor around the extractor
+    it is given; one on privileged keys alone, a trainee, or expert_trunk_dim=None keep the extractor as given."""
+    path = "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
+    small = dict(n_steps=64, batch_size=64, imitation_buffer_size=128)
+    model = A2D(
+        "MultiInputPolicy",
+        _tiger_door(("state", "image")),
+        policy_kwargs=dict(features_extractor_class=path, features_extractor_kwargs=dict(cnn_output_dim=32)),
+        **small,
+    )
+    extractor = model.expert.features_extractor
+    assert isinstance(extractor, KeywiseExtractor) and isinstance(extractor.extractors["image"], SmallCNN)
+    assert extractor.trunks["image"][0].in_features == 32 and isinstance(extractor.trunks["image"][1], th.nn.Tanh)
+    assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
+    model.learn(64)
+    model.save(tmp_path / "model.zip")
+    loaded = A2D.load(tmp_path / "model.zip")
+    assert isinstance(loaded.expert.features_extractor, KeywiseExtractor)
+    assert all(th.equal(a, b) for a, b in zip(loaded.expert.parameters(), model.expert.parameters()))
+
+    state_only = A2D("MultiInputPolicy", _tiger_door(("state", "image")), expert_reads_trainee_keys=False, **small)
+    assert type(state_only.expert.features_extractor) is CombinedExtractor
+    as_given = A2D(
+        "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),
+        policy_kwargs=dict(expert_trunk_dim=None), **small,
+    )  # fmt: skip
+    assert type(as_given.expert.features_extractor) is CombinedExtractor
+    wide = A2D(
+        "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),
+        policy_kwargs=dict(expert_trunk_dim=8, activation_fn="torch.nn.ReLU"), **small,
+    )  # fmt: skip
+    assert [trunk[0].out_features for trunk in wide.expert.features_extractor.trunks.values()] == [8, 8]
+    assert isinstance(wide.expert.features_extractor.trunks["state"][1], th.nn.ReLU)

@@ -1,4 +1,6 @@
-"""Features extractors sized for small, low-resolution images such as the gridworlds' 42×42 views.
+"""Features extractors: CNNs sized for small, low-resolution images such as the gridworlds' 42×42 views, and a
+Dict extractor that gives each key a layer of its own (:class:`KeywiseExtractor`, the expert's when it reads a
+privileged state and the trainee's view together).
 
 SB3's ``NatureCNN`` was designed for 84×84 Atari frames; on a 42×42 image it spends most of its work on filters
 larger than the cells it has to tell apart, and the trainee's networks see every sample three times per iteration
@@ -7,11 +9,12 @@ larger than the cells it has to tell apart, and the trainee's networks see every
 """
 
 from collections.abc import Sequence
+from typing import Any
 
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.preprocessing import get_flattened_obs_dim, is_image_space
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from stable_baselines3.common.preprocessing import get_flattened_obs_dim, is_image_space, preprocess_obs
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor
 from stable_baselines3.common.type_aliases import TensorDict
 from torch import nn
 
@@ -100,3 +103,60 @@ class SmallCNNCombinedExtractor(BaseFeaturesExtractor):
 
     def forward(self, observations: TensorDict) -> th.Tensor:
         return th.cat([extractor(observations[key]) for key, extractor in self.extractors.items()], dim=1)
+
+
+def _features_of(module: nn.Module, space: spaces.Space) -> int:
+    """The number of features ``module`` makes of one observation of ``space`` (as preprocessed), from zeros."""
+    shape = space.shape if space.shape is not None else ()
+    with th.no_grad():
+        features = module(preprocess_obs(th.zeros((1, *shape)), space))
+    assert isinstance(features, th.Tensor)
+    return int(features.flatten(1).shape[1])
+
+
+class KeywiseExtractor(BaseFeaturesExtractor):
+    """Each key of a Dict observation through its own extractor and then its own layer of ``trunk_dim`` units, the
+    keys' layers side by side.
+
+    After SB3's ``CombinedExtractor``, one first layer reads every key's features together, and a key with few of
+    them is a small part of what each unit reads beside a key with many: a policy on a large privileged state and a
+    small deployable view then learns from the view more slowly than a policy on the view alone. Here each key has
+    units of its own, whatever the other keys' sizes.
+
+    :param observation_space: Dict observation space
+    :param trunk_dim: Number of units of each key's layer
+    :param activation_fn: Their activation
+    :param combined_extractor_class: The extractor of each key's own features: a class whose instances hold one
+        module per key in an ``extractors`` dict, as SB3's ``CombinedExtractor`` and
+        :class:`SmallCNNCombinedExtractor` (a CNN for image keys, a flatten for the others)
+    :param combined_extractor_kwargs: Its keyword arguments
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        trunk_dim: int = 64,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        combined_extractor_class: type[BaseFeaturesExtractor] = CombinedExtractor,
+        combined_extractor_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        combined = combined_extractor_class(observation_space, **(combined_extractor_kwargs or {}))
+        extractors = getattr(combined, "extractors", None)
+        if not isinstance(extractors, nn.ModuleDict):
+            raise TypeError(
+                f"KeywiseExtractor needs an extractor with one module per key (an `extractors` ModuleDict, as SB3's "
+                f"CombinedExtractor), got {combined_extractor_class.__name__}. Pass such a class as the "
+                "features_extractor_class, or, for A2D's expert, policy_kwargs=dict(expert_trunk_dim=None) to use "
+                "the given extractor as it is."
+            )
+        widths = {key: _features_of(module, observation_space[key]) for key, module in extractors.items()}
+        super().__init__(observation_space, features_dim=trunk_dim * len(widths))
+        self.extractors = extractors
+        self.trunks = nn.ModuleDict(
+            {key: nn.Sequential(nn.Linear(width, trunk_dim), activation_fn()) for key, width in widths.items()}
+        )
+
+    def forward(self, observations: TensorDict) -> th.Tensor:
+        return th.cat(
+            [self.trunks[key](extractor(observations[key])) for key, extractor in self.extractors.items()], dim=1
+        )

@@ -17,6 +17,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_a2d.common.asymmetric.keys import AsymmetricKeys, sub_space
+from sb3_a2d.common.torch_layers import KeywiseExtractor
 
 
 def import_class(path_or_class: str | type) -> type:
@@ -165,6 +166,11 @@ class A2DPolicy(BasePolicy):
     :param trainee_kwargs: Keyword arguments of the trainee only (override the shared ones)
     :param use_q: Whether to also build the trainee's Q(b, a)
     :param q_net_arch: Hidden layers of Q
+    :param expert_trunk_dim: Where the expert reads the trainee's keys as well as privileged ones, its features
+        extractor is a :class:`~sb3_a2d.common.torch_layers.KeywiseExtractor` around the one it is given
+        (``features_extractor_class``, SB3's ``CombinedExtractor`` by default), with a layer of this many units
+        for each key: the trainee's few deployable inputs are then not swamped by a large privileged state, and
+        the expert learns from them as fast as a policy on them alone. None: the given extractor as it is
     :param use_sde: Must be False (kept for SB3's constructor signature)
     :param policy_kwargs: Keyword arguments shared by expert and trainee (e.g. ``net_arch``,
         ``features_extractor_class``); classes may be given as dotted-path strings
@@ -186,6 +192,7 @@ class A2DPolicy(BasePolicy):
         trainee_kwargs: dict[str, Any] | None = None,
         use_q: bool = False,
         q_net_arch: Sequence[int] = (64, 64),
+        expert_trunk_dim: int | None = 64,
         use_sde: bool = False,
         **policy_kwargs: Any,
     ) -> None:
@@ -203,8 +210,11 @@ class A2DPolicy(BasePolicy):
             trainee_kwargs=trainee_kwargs,
             use_q=use_q,
             q_net_arch=q_net_arch,
+            expert_trunk_dim=expert_trunk_dim,
             **policy_kwargs,
         )
+        if expert_trunk_dim is not None and 0 < len(set(keys["expert"]) - set(keys["trainee"])) < len(keys["expert"]):
+            expert_kwargs = self._keywise_kwargs(expert_trunk_dim, {**policy_kwargs, **(expert_kwargs or {})})
         self.expert = self._build(expert_class, keys["expert"], lr_schedule, policy_kwargs, expert_kwargs)
         self.trainee = self._build(trainee_class, keys["trainee"], lr_schedule, policy_kwargs, trainee_kwargs)
         self.trainee_q = None
@@ -219,6 +229,23 @@ class A2DPolicy(BasePolicy):
                 features_extractor_kwargs=kwargs.get("features_extractor_kwargs"),
                 normalize_images=kwargs.get("normalize_images", True),
             )
+
+    @staticmethod
+    def _keywise_kwargs(trunk_dim: int, kwargs: dict[str, Any]) -> dict[str, Any]:
+        """The expert's keyword arguments with its features extractor inside a ``KeywiseExtractor``."""
+        extractor_class = import_class(kwargs.get("features_extractor_class", CombinedExtractor))
+        if issubclass(extractor_class, KeywiseExtractor):
+            return kwargs
+        return {
+            **kwargs,
+            "features_extractor_class": KeywiseExtractor,
+            "features_extractor_kwargs": dict(
+                trunk_dim=trunk_dim,
+                activation_fn=import_class(kwargs.get("activation_fn", nn.Tanh)),
+                combined_extractor_class=extractor_class,
+                combined_extractor_kwargs=kwargs.get("features_extractor_kwargs"),
+            ),
+        }
 
     def _build(
         self,
