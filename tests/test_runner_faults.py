@@ -345,6 +345,15 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     del result["env_registration"]
     rewrite()
     main(report)
+    # And so is a default of the policy class, where a network's architecture is set
+    assert result["policy_defaults"]["ortho_init"] is True
+    result["policy_defaults"]["ortho_init"] = False
+    rewrite()
+    with pytest.raises(SystemExit, match=f"{copied}: policy.ortho_init\n"):
+        main(report)
+    del result["policy_defaults"]
+    rewrite()
+    main(report)
     result["hyperparams"]["gamma"] = 0.5
     result["hyperparams"]["batch_size"] = 7
     rewrite()

@@ -67,11 +67,9 @@ def staleness(run: dict[str, Any], family: Family, today: dict[tuple, Any]) -> l
     key = (run["env"], method, repr(overrides))
     if key not in today:
         today[key] = resolve(family.name, run["env"], method, overrides).record()
-    # Constructor defaults and the env's registration are compared where the run recorded them
-    with_defaults, with_registration = "defaults" in result, "env_registration" in result
-    return differing_hyperparams(
-        comparable(result, with_defaults, with_registration), comparable(today[key], with_defaults, with_registration)
-    )
+    # Constructor defaults, the policy's and the env's registration are compared where the run recorded them
+    recorded = ("defaults" in result, "env_registration" in result, "policy_defaults" in result)
+    return differing_hyperparams(comparable(result, *recorded), comparable(today[key], *recorded))
 
 
 def check_stale(runs: list[dict[str, Any]], family: Family, allow_stale: bool) -> int:

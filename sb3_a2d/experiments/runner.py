@@ -218,7 +218,8 @@ class Resolved:
     def record(self) -> dict[str, Any]:
         """What ``result.json`` records of them, JSON-safe: ``algo``, ``hyperparams`` (the entry's),
         ``defaults`` (the constructor's defaults of every other argument, so that a changed default shows as a
-        changed setting), ``env_settings`` and ``env_registration`` (:func:`env_registration`)."""
+        changed setting), ``policy_defaults`` (the same of the policy class, :func:`policy_defaults`),
+        ``env_settings`` and ``env_registration`` (:func:`env_registration`)."""
         config = self.config
         return {
             "algo": self.algo,
@@ -226,6 +227,7 @@ class Resolved:
             "defaults": jsonable(
                 {key: value for key, value in constructor_defaults(self.algo).items() if key not in self.hyperparams}
             ),
+            "policy_defaults": jsonable(policy_defaults(self.algo, self.hyperparams.get("policy"))),
             "env_settings": jsonable(
                 {
                     "n_envs": config.n_envs,
@@ -303,16 +305,19 @@ def current_names(algo: str | None, hyperparams: dict[str, Any]) -> tuple[str | 
     return "a2d_trpo", {_RENAMED_FOR_TRPO.get(key, key): value for key, value in hyperparams.items()}
 
 
-def comparable(record: dict[str, Any], with_defaults: bool = True, with_registration: bool = True) -> dict[str, Any]:
+def comparable(
+    record: dict[str, Any], with_defaults: bool = True, with_registration: bool = True, with_policy: bool = True
+) -> dict[str, Any]:
     """A result's recorded hyperparameters as one flat dict (env settings as ``env.<key>``, the env's registration
-    as ``env.registration.<key>``), for comparisons; names that have changed since it was recorded are today's
-    (:func:`current_names`).
+    as ``env.registration.<key>``, the policy class's defaults as ``policy.<key>``), for comparisons; names that
+    have changed since it was recorded are today's (:func:`current_names`).
 
     :param record: What :meth:`Resolved.record` gave (a ``result.json``)
     :param with_defaults: Whether to include the constructor's defaults it recorded (results made before they were
         recorded have none: compare them without)
     :param with_registration: Whether to include the env's registration it recorded (the same for results made
         before registrations were recorded)
+    :param with_policy: Whether to include the policy class's defaults it recorded (the same)
     """
     algo, hyperparams = current_names(record.get("algo"), record.get("hyperparams", {}))
     defaults = record.get("defaults", {}) if with_defaults else {}
@@ -323,6 +328,7 @@ def comparable(record: dict[str, Any], with_defaults: bool = True, with_registra
         **hyperparams,
         **{f"env.{key}": value for key, value in record.get("env_settings", {}).items()},
         **{f"env.registration.{key}": value for key, value in registration.items()},
+        **{f"policy.{key}": value for key, value in (record.get("policy_defaults", {}) if with_policy else {}).items()},
     }
 
 
@@ -337,6 +343,7 @@ def _fingerprint(suite: str, env: str, seed: int, settings: str) -> str:
     # pinned version's), so that experts saved before defaults were recorded stay usable
     record = resolve(suite, env, "rl_mdp").record()
     record.pop("defaults")
+    record.pop("policy_defaults")
     text = json.dumps(
         {"suite": suite, "env": env, "seed": seed, "settings": json.loads(settings), **record}, sort_keys=True
     )
@@ -932,6 +939,26 @@ def constructor_defaults(algo_name: str) -> dict[str, Any]:
     register_zoo_algorithms()
     defaults: dict[str, Any] = {}
     for parameter in constructor_parameters(rl_zoo3.ALGOS[algo_name]):
+        if parameter.default is not parameter.empty:
+            defaults.setdefault(parameter.name, parameter.default)
+    return defaults
+
+
+def policy_defaults(algo_name: str, policy: Any) -> dict[str, Any]:
+    """The default of every keyword argument of the policy class that rl-zoo's algorithm ``algo_name`` builds from
+    ``policy`` (an alias such as ``"MultiInputPolicy"``, or a class), as :func:`constructor_defaults` gives the
+    algorithm's: a network's architecture is set there (e.g. ``A2DPolicy``'s ``expert_trunk_dim``)."""
+    import rl_zoo3
+
+    from sb3_a2d.zoo import register_zoo_algorithms
+
+    register_zoo_algorithms()
+    algo = rl_zoo3.ALGOS[algo_name]
+    policy_class = algo.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+    if not isinstance(policy_class, type):
+        return {}
+    defaults: dict[str, Any] = {}
+    for parameter in constructor_parameters(policy_class):
         if parameter.default is not parameter.empty:
             defaults.setdefault(parameter.name, parameter.default)
     return defaults
