@@ -134,3 +134,5 @@ def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
     )  # fmt: skip
     assert [trunk[0].out_features for trunk in wide.expert.features_extractor.trunks.values()] == [8, 8]
     assert isinstance(wide.expert.features_extractor.trunks["state"][1], th.nn.ReLU)
+    with pytest.raises(ValueError, match="expert_trunk_dim must be a positive int"):
+        A2D("MultiInputPolicy", _tiger_door(("state", "image")), policy_kwargs=dict(expert_trunk_dim=0), **small)

@@ -213,7 +213,14 @@ class A2DPolicy(BasePolicy):
             expert_trunk_dim=expert_trunk_dim,
             **policy_kwargs,
         )
-        if expert_trunk_dim is not None and 0 < len(set(keys["expert"]) - set(keys["trainee"])) < len(keys["expert"]):
+        if expert_trunk_dim is not None and (isinstance(expert_trunk_dim, bool) or not expert_trunk_dim > 0):
+            raise ValueError(
+                f"expert_trunk_dim must be a positive int (the units of each key's layer in the expert) or None (the "
+                f"expert's features extractor as given), got {expert_trunk_dim!r}."
+            )
+        privileged = set(keys["expert"]) - set(keys["trainee"])
+        if expert_trunk_dim is not None and privileged and privileged != set(keys["expert"]):
+            # The expert reads privileged keys and some of the trainee's
             expert_kwargs = self._keywise_kwargs(expert_trunk_dim, {**policy_kwargs, **(expert_kwargs or {})})
         self.expert = self._build(expert_class, keys["expert"], lr_schedule, policy_kwargs, expert_kwargs)
         self.trainee = self._build(trainee_class, keys["trainee"], lr_schedule, policy_kwargs, trainee_kwargs)
