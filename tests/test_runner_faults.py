@@ -321,39 +321,31 @@ def test_report_refuses_stale_runs(finished_run, tmp_path):
     rewrite()
     with pytest.raises(SystemExit, match=f"{copied}: batch_size, gamma\n.*--allow-stale"):
         main(report)
-    # A default that changed since the run is a changed setting too; a run that recorded no defaults (made before
-    # they were recorded) is compared on its entry alone
-    result["hyperparams"].update(today)
-    result["defaults"]["clip_range"] = 0.1
-    rewrite()
-    with pytest.raises(SystemExit, match=f"{copied}: clip_range\n"):
+
+    def stale_then_unrecorded(field: str, key: str, value: object, message: str) -> None:
+        """Another ``result[field][key]`` makes the run stale, named by ``message``; a run that recorded no
+        ``field`` (made before runs recorded it) is compared without it."""
+        result[field][key] = value
+        rewrite()
+        with pytest.raises(SystemExit, match=f"{copied}: {message}\n"):
+            main(report)
+        del result[field]
+        rewrite()
         main(report)
-    del result["defaults"]
-    rewrite()
-    main(report)
-    # So is another registration of the env (what the package's ids pass their wrappers); a run that recorded
-    # none is compared without it
+
+    # A default that changed since the run is a changed setting too
+    result["hyperparams"].update(today)
+    stale_then_unrecorded("defaults", "clip_range", 0.1, "clip_range")
+    # So is another registration of the env (what the package's ids pass their wrappers)
     assert result["env_registration"] == {
         "entry_point": "a2d_envs.gridworlds:TigerDoorEnv",
         "kwargs": {},
         "max_episode_steps": None,
     }
-    result["env_registration"]["kwargs"] = {"slip_probability": 0.1}
-    rewrite()
-    with pytest.raises(SystemExit, match=f"{copied}: env.registration.kwargs\n"):
-        main(report)
-    del result["env_registration"]
-    rewrite()
-    main(report)
+    stale_then_unrecorded("env_registration", "kwargs", {"slip_probability": 0.1}, "env.registration.kwargs")
     # And so is a default of the policy class, where a network's architecture is set
     assert result["policy_defaults"]["ortho_init"] is True
-    result["policy_defaults"]["ortho_init"] = False
-    rewrite()
-    with pytest.raises(SystemExit, match=f"{copied}: policy.ortho_init\n"):
-        main(report)
-    del result["policy_defaults"]
-    rewrite()
-    main(report)
+    stale_then_unrecorded("policy_defaults", "ortho_init", False, "policy.ortho_init")
     result["hyperparams"]["gamma"] = 0.5
     result["hyperparams"]["batch_size"] = 7
     rewrite()
