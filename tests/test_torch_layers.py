@@ -101,14 +101,17 @@ def _tiger_door(keys):
 
 
 def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
-    """An expert that reads the trainee's keys beside privileged ones has a KeywiseExtractor around the extractor
-    it is given; one on privileged keys alone, a trainee, or expert_trunk_dim=None keep the extractor as given."""
+    """With expert_trunk_dim, an expert that reads the trainee's keys beside privileged ones has a KeywiseExtractor
+    around the extractor it is given; one on privileged keys alone, a trainee, or the default keep the extractor as
+    given."""
     path = "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
     small = dict(n_steps=64, batch_size=64, imitation_buffer_size=128)
     model = A2D(
         "MultiInputPolicy",
         _tiger_door(("state", "image")),
-        policy_kwargs=dict(features_extractor_class=path, features_extractor_kwargs=dict(cnn_output_dim=32)),
+        policy_kwargs=dict(
+            features_extractor_class=path, features_extractor_kwargs=dict(cnn_output_dim=32), expert_trunk_dim=64
+        ),
         **small,
     )
     extractor = model.expert.features_extractor
@@ -121,12 +124,12 @@ def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
     assert isinstance(loaded.expert.features_extractor, KeywiseExtractor)
     assert all(th.equal(a, b) for a, b in zip(loaded.expert.parameters(), model.expert.parameters()))
 
-    state_only = A2D("MultiInputPolicy", _tiger_door(("state", "image")), expert_reads_trainee_keys=False, **small)
-    assert type(state_only.expert.features_extractor) is CombinedExtractor
-    as_given = A2D(
-        "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),
-        policy_kwargs=dict(expert_trunk_dim=None), **small,
+    state_only = A2D(
+        "MultiInputPolicy", _tiger_door(("state", "image")), expert_reads_trainee_keys=False,
+        policy_kwargs=dict(expert_trunk_dim=64), **small,
     )  # fmt: skip
+    assert type(state_only.expert.features_extractor) is CombinedExtractor
+    as_given = A2D("MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",), **small)
     assert type(as_given.expert.features_extractor) is CombinedExtractor
     wide = A2D(
         "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),

@@ -1,6 +1,6 @@
 """Features extractors: CNNs sized for small, low-resolution images such as the gridworlds' 42×42 views, and a
-Dict extractor that gives each key a layer of its own (:class:`KeywiseExtractor`, the expert's when it reads a
-privileged state and the trainee's view together).
+Dict extractor that gives each key a layer of its own (:class:`KeywiseExtractor`, for an expert that reads a
+privileged state and the trainee's view together: ``A2DPolicy``'s ``expert_trunk_dim``).
 
 SB3's ``NatureCNN`` was designed for 84×84 Atari frames; on a 42×42 image it spends most of its work on filters
 larger than the cells it has to tell apart, and the trainee's networks see every sample three times per iteration
@@ -119,9 +119,8 @@ class KeywiseExtractor(BaseFeaturesExtractor):
     keys' layers side by side.
 
     After SB3's ``CombinedExtractor``, one first layer reads every key's features together, and a key with few of
-    them is a small part of what each unit reads beside a key with many: a policy on a large privileged state and a
-    small deployable view then learns from the view more slowly than a policy on the view alone. Here each key has
-    units of its own, whatever the other keys' sizes.
+    them is a small part of what each unit reads beside a key with many (a small deployable view beside a large
+    privileged state, say). Here each key has units of its own, whatever the other keys' sizes.
 
     :param observation_space: Dict observation space
     :param trunk_dim: Number of units of each key's layer
