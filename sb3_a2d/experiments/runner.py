@@ -929,39 +929,38 @@ def constructor_arguments(algo: type) -> set[str]:
     return {parameter.name for parameter in constructor_parameters(algo)}
 
 
+def _zoo_algorithm(algo_name: str) -> type:
+    """rl-zoo's algorithm class ``algo_name``, with the package's algorithms registered."""
+    import rl_zoo3
+
+    from sb3_a2d.zoo import register_zoo_algorithms
+
+    register_zoo_algorithms()
+    return rl_zoo3.ALGOS[algo_name]
+
+
+def _defaults_of(cls: type) -> dict[str, Any]:
+    """The default of every keyword argument of ``cls(...)`` that has one (a subclass's default wins over its base
+    class's)."""
+    defaults: dict[str, Any] = {}
+    for parameter in constructor_parameters(cls):
+        if parameter.default is not parameter.empty:
+            defaults.setdefault(parameter.name, parameter.default)
+    return defaults
+
+
 def constructor_defaults(algo_name: str) -> dict[str, Any]:
     """The default of every keyword argument of rl-zoo's algorithm ``algo_name`` that has one (a subclass's
     default wins over its base class's)."""
-    import rl_zoo3
-
-    from sb3_a2d.zoo import register_zoo_algorithms
-
-    register_zoo_algorithms()
-    defaults: dict[str, Any] = {}
-    for parameter in constructor_parameters(rl_zoo3.ALGOS[algo_name]):
-        if parameter.default is not parameter.empty:
-            defaults.setdefault(parameter.name, parameter.default)
-    return defaults
+    return _defaults_of(_zoo_algorithm(algo_name))
 
 
 def policy_defaults(algo_name: str, policy: Any) -> dict[str, Any]:
-    """The default of every keyword argument of the policy class that rl-zoo's algorithm ``algo_name`` builds from
-    ``policy`` (an alias such as ``"MultiInputPolicy"``, or a class), as :func:`constructor_defaults` gives the
-    algorithm's: a network's architecture is set there (e.g. ``A2DPolicy``'s ``expert_trunk_dim``)."""
-    import rl_zoo3
-
-    from sb3_a2d.zoo import register_zoo_algorithms
-
-    register_zoo_algorithms()
-    algo = rl_zoo3.ALGOS[algo_name]
-    policy_class = algo.policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
-    if not isinstance(policy_class, type):
-        return {}
-    defaults: dict[str, Any] = {}
-    for parameter in constructor_parameters(policy_class):
-        if parameter.default is not parameter.empty:
-            defaults.setdefault(parameter.name, parameter.default)
-    return defaults
+    """The same of the policy class that rl-zoo's algorithm ``algo_name`` builds from ``policy`` (an alias such as
+    ``"MultiInputPolicy"``, or a class): a network's architecture is set there (e.g. ``A2DPolicy``'s
+    ``expert_trunk_dim``). Empty if ``policy`` names no class."""
+    policy_class = _zoo_algorithm(algo_name).policy_aliases.get(policy, policy) if isinstance(policy, str) else policy
+    return _defaults_of(policy_class) if isinstance(policy_class, type) else {}
 
 
 def check_overrides(
