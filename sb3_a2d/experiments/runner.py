@@ -970,17 +970,12 @@ def check_overrides(
     entry keys, such as ``n_envs`` or ``normalize``, are taken by every method)."""
     if not overrides:
         return
-    import rl_zoo3
-
-    from sb3_a2d.zoo import register_zoo_algorithms
-
-    register_zoo_algorithms()
     refused: dict[str, list[str]] = {}
     for method in methods:
         if method == "rl_mdp":  # --set does not apply to it
             continue
         resolved = resolve(suite, envs[0], method, overrides)
-        accepted = constructor_arguments(rl_zoo3.ALGOS[resolved.algo])
+        accepted = constructor_arguments(_zoo_algorithm(resolved.algo))
         for key in dict(overrides):
             if key in resolved.config.hyperparams and key not in accepted:
                 refused.setdefault(key, []).append(method)
