@@ -64,6 +64,20 @@ def test_iqm_intervals_and_profiles(runs):
     assert profile_cis["ail"].shape == (2, len(TAUS))
 
 
+def test_intervals_do_not_depend_on_numpys_global_generator():
+    # rliable resamples with NumPy's global generator: whatever drew from it before, a report is the same
+    spread = np.linspace(0.0, 1.0, 8)
+    scores = {"method": {"one": spread, "two": spread[::-1] ** 2}}
+    intervals = []
+    for state in (1, 2):
+        np.random.seed(state)
+        np.random.random(state)
+        _, iqm_ci, _, profile_cis = aggregate(scores, reps=200)
+        intervals.append((iqm_ci["method"], profile_cis["method"]))
+    np.testing.assert_array_equal(intervals[0][0], intervals[1][0])
+    np.testing.assert_array_equal(intervals[0][1], intervals[1][1])
+
+
 def test_write_aggregate(runs, tmp_path):
     files, lines = write_aggregate(
         runs, gridworld_normaliser, tmp_path, "gridworld", labels={"a2d_image": "A2D (image)", "ail": "AIL"}, reps=200

@@ -22,7 +22,7 @@ from sb3_a2d.experiments.gridworld import main as gridworld_main
 from sb3_a2d.experiments.plots import paper_claim, read_runs
 from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
 from sb3_a2d.experiments.provenance import jsonable
-from sb3_a2d.experiments.report import driving_table
+from sb3_a2d.experiments.report import driving_table, external_table
 from sb3_a2d.experiments.runner import (
     PROGRESS_COLUMNS,
     RunSpec,
@@ -34,6 +34,7 @@ from sb3_a2d.experiments.runner import (
     run,
     run_parser,
 )
+from sb3_a2d.experiments.summaries import median_first_reaching
 
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
 # A2DTRPO (the gridworlds' A2D and AIL) fits its critics for n_critic_updates epochs
@@ -376,6 +377,36 @@ def test_driving_table_shows_the_reference_drivers_and_the_seeds_within_reach():
     # Without the drivers' file the table says where their scores come from, and has no target column
     bare = "\n".join(driving_table(family, env, groups))
     assert "`python benchmarks/drivers.py` measures them" in bare and "RememberingDriver −" not in bare
+
+
+def test_median_first_reaching_counts_a_run_that_never_reaches_as_the_latest():
+    assert median_first_reaching([20.0, 30.0, 20.0]) == 20.0
+    assert median_first_reaching([10.0, None, 40.0]) == 40.0
+    assert median_first_reaching([10.0, 30.0, 20.0, None]) == 25.0
+    # Reached on fewer than half the runs: no median, however early the one that did
+    assert median_first_reaching([10.0, None, None]) is None
+    assert median_first_reaching([10.0, None]) is None
+    assert median_first_reaching([]) is None
+
+
+def test_external_table_does_not_favour_a_method_that_seldom_reaches_the_target():
+    family, env = FAMILIES["external"], "LavaGapS7-View3"
+
+    def run(*returns):
+        rows = [{"interactions": 10_000.0 * (i + 1), "trainee_return": value} for i, value in enumerate(returns)]
+        return {"rows": rows, "result": {family.report_metric: returns[-1]}}
+
+    # The best final median is 0.9, so the target is 0.81: A2D reaches it at 20k on every seed, PPO at 10k on one
+    groups = {
+        "a2d": [run(0.5, 0.85, 0.9), run(0.5, 0.82, 0.9), run(0.1, 0.9, 0.9)],
+        "ppo_view": [run(0.85, 0.8, 0.85), run(0.5, 0.6, 0.7), run(0.5, 0.6, 0.8)],
+    }
+    lines = external_table(family, env, groups)
+    a2d_row = next(line for line in lines if line.startswith("| A2D |"))
+    ppo_row = next(line for line in lines if line.startswith("| PPO (view) |"))
+    assert "(0.81), median (a seed that never reaches it counts as later than all)" in lines[2]
+    assert "| 20,000 | 3/3 |" in a2d_row
+    assert "| — | 1/3 |" in ppo_row
 
 
 def test_clone_fits_a_rule():

@@ -6,9 +6,7 @@ Reward is normalised as in the paper (the MDP optimum sits at -1), on a symlog a
 band over seeds; AIL and Pre-Enc curves start at the interactions their expert (and encoder data) cost.
 """
 
-import warnings
 from collections import defaultdict
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +16,7 @@ import numpy as np
 import a2d_envs  # noqa: F401  (registers the ids)
 from sb3_a2d.experiments.families import GRIDWORLD
 from sb3_a2d.experiments.storage import read_runs as read_run_list
+from sb3_a2d.experiments.summaries import curves, first_reaching, median_first_reaching, quartiles
 
 ENVS = {name: env.env_id for name, env in GRIDWORLD.envs.items()}
 METHODS = GRIDWORLD.methods
@@ -105,18 +104,6 @@ def label_of(folder: str) -> str:
     return label + "".join(f", {override}" for override in overrides)
 
 
-def curves(runs: list[dict], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Interactions and the median and quartiles of ``column`` over seeds, row by row (runs of one method
-    evaluate at the same interactions)."""
-    length = min(len(run["rows"]) for run in runs)
-    x = np.median([[row["interactions"] for row in run["rows"][:length]] for run in runs], axis=0)
-    values = np.array([[row[column] for row in run["rows"][:length]] for run in runs])
-    with warnings.catch_warnings():
-        # Columns without a finite value (F(psi) before the first projection, or of a method without a trainee)
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return x, *np.nanpercentile(values, [50, 25, 75], axis=0)  # type: ignore[return-value]
-
-
 def plot_env(env: str, runs: Runs, out: Path) -> Path:
     """The paper-style figure of one gridworld: normalised reward and F(psi), median and quartiles over seeds."""
     import matplotlib
@@ -167,26 +154,13 @@ def plot_env(env: str, runs: Runs, out: Path) -> Path:
     return path
 
 
-def first_reaching(run: dict, target: float) -> float | None:
-    for row in run["rows"]:
-        if row["trainee_return"] >= target:
-            return row["interactions"]
-    return None
-
-
-def quartiles(values: Sequence[float]) -> str:
-    if not values:
-        return "—"
-    median, low, high = np.percentile(values, [50, 25, 75])
-    return f"{median:.2f} [{low:.2f}, {high:.2f}]"
-
-
 def table(runs: Runs) -> str:
     """The results table: per (env, method folder), final returns against the paper's, how many seeds reached
     the optimum and when, wall-clock per run, and how many runs are stale."""
     lines = [
         "| env | method | final return, median [25 %, 75 %] | per seed | paper | final return ≥ optimum − 0.3 | "
-        "reached it at some evaluation | interactions to first reach it (median) | wall-clock per run (median) | "
+        "reached it at some evaluation | interactions to first reach it, median (a seed that never does counts as "
+        "later than all) | wall-clock per run (median) | "
         "stale runs |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -198,15 +172,15 @@ def table(runs: Runs) -> str:
         finished = [run for run in method_runs if run["result"] is not None]
         finals = [run["result"]["final_trainee_return"] for run in finished]
         reached = [first_reaching(run, target) for run in finished]
-        reached_at = [value for value in reached if value is not None]
+        median_reached = median_first_reaching(reached)
         paper = paper_claim(env, folder)
         seconds = [run["result"]["wall_clock_s"] for run in finished]
         lines.append(
             f"| {env} | {label_of(folder)} | {quartiles(finals)} "
             f"| {', '.join(f'{value:.2f}' for value in finals) or '—'} "
             f"| {paper} | {sum(final >= target for final in finals)}/{len(finished)} (≥ {target:g}) "
-            f"| {len(reached_at)}/{len(finished)} "
-            f"| {f'{np.median(reached_at):,.0f}' if reached_at else '—'} "
+            f"| {sum(value is not None for value in reached)}/{len(finished)} "
+            f"| {f'{median_reached:,.0f}' if median_reached is not None else '—'} "
             f"| {f'{np.median(seconds):.0f} s' if seconds else '—'} "
             f"| {f'{stale_count(method_runs)}/{len(method_runs)}' if stale_count(method_runs) else '—'} |"
         )

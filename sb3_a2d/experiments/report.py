@@ -12,7 +12,6 @@ is stale too.
 import argparse
 import hashlib
 import json
-import warnings
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 
 from sb3_a2d.experiments import storage
 from sb3_a2d.experiments.families import FAMILIES, EnvConfig, Family
+from sb3_a2d.experiments.summaries import curves, first_reaching, median_first_reaching, quartiles
 
 #: Stale runs listed by name in the refusal (the rest are counted)
 LISTED_STALE = 20
@@ -96,34 +96,6 @@ def check_stale(runs: list[dict[str, Any]], family: Family, allow_stale: bool) -
 
 
 # ----- tables and curves shared by the driving and external suites -----
-
-
-def quartiles(values: Sequence[float], digits: int = 2) -> str:
-    """``median [25 %, 75 %]`` of ``values``, or ``—``."""
-    values = [value for value in values if value == value]  # NaN out
-    if not values:
-        return "—"
-    median, low, high = np.percentile(values, [50, 25, 75])
-    return f"{median:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
-
-
-def first_reaching(run: dict[str, Any], target: float, column: str = "trainee_return") -> float | None:
-    """The interactions of the first evaluation of ``run`` at or above ``target``, or ``None``."""
-    for row in run["rows"]:
-        if row[column] >= target:
-            return row["interactions"]
-    return None
-
-
-def curves(runs: list[dict[str, Any]], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Interactions and the median and quartiles of ``column`` over seeds, row by row (the runs of one method
-    evaluate at the same interactions; curves end with the shortest run)."""
-    length = min(len(run["rows"]) for run in runs)
-    x = np.median([[row["interactions"] for row in run["rows"][:length]] for run in runs], axis=0)
-    values = np.array([[row[column] for row in run["rows"][:length]] for run in runs])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # columns without a finite value
-        return x, *np.nanpercentile(values, [50, 25, 75], axis=0)  # type: ignore[return-value]
 
 
 def plot_curves(
@@ -202,13 +174,15 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         "",
         *reference_line,
         "| method | seeds | final return, median [25 %, 75 %] | per seed "
-        f"| interactions to {TARGET_SHARE * 100:.0f} % of the best final return ({target:.3g}), median "
+        f"| interactions to {TARGET_SHARE * 100:.0f} % of the best final return ({target:.3g}), median (a seed that "
+        "never reaches it counts as later than all) "
         f"| seeds reaching it{goal_column} | stale runs |",
         "|---|---|---|---|---|---|" + ("---|" if references else "") + "---|",
     ]
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run for run in runs if run["result"] is not None]
-        reached = [value for value in (first_reaching(run, target) for run in finished) if value is not None]
+        reached = [first_reaching(run, target) for run in finished]
+        median_reached = median_first_reaching(reached)
         goal_cell = ""
         if references:
             at_goal = sum(value >= goal - config.target_tolerance for value in finals[folder])
@@ -216,7 +190,8 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {f'{np.median(reached):,.0f}' if reached else '—'} | {len(reached)}/{len(finished)}{goal_cell} "
+            f"| {f'{median_reached:,.0f}' if median_reached is not None else '—'} "
+            f"| {sum(value is not None for value in reached)}/{len(finished)}{goal_cell} "
             f"| {_stale_cell(runs)} |"
         )
     if "a2d" in medians and "ppo_view" in medians and high > low:
