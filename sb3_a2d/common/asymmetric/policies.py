@@ -166,11 +166,11 @@ class A2DPolicy(BasePolicy):
     :param trainee_kwargs: Keyword arguments of the trainee only (override the shared ones)
     :param use_q: Whether to also build the trainee's Q(b, a)
     :param q_net_arch: Hidden layers of Q
-    :param expert_trunk_dim: If given, and the expert reads the trainee's keys as well as privileged ones, its
-        features extractor is a :class:`~sb3_a2d.common.torch_layers.KeywiseExtractor` around the one it is given
+    :param expert_trunk_dim: Where the expert reads the trainee's keys as well as privileged ones, its features
+        extractor is a :class:`~sb3_a2d.common.torch_layers.KeywiseExtractor` around the one it is given
         (``features_extractor_class``, SB3's ``CombinedExtractor`` by default), with a layer of this many units
         for each key, so that a few deployable inputs are not a small part of what each unit of one shared first
-        layer reads beside a large privileged state. None (the default): the given extractor as it is
+        layer reads beside a large privileged state. None: the given extractor as it is
     :param use_sde: Must be False (kept for SB3's constructor signature)
     :param policy_kwargs: Keyword arguments shared by expert and trainee (e.g. ``net_arch``,
         ``features_extractor_class``); classes may be given as dotted-path strings
@@ -192,7 +192,7 @@ class A2DPolicy(BasePolicy):
         trainee_kwargs: dict[str, Any] | None = None,
         use_q: bool = False,
         q_net_arch: Sequence[int] = (64, 64),
-        expert_trunk_dim: int | None = None,
+        expert_trunk_dim: int | None = 64,
         use_sde: bool = False,
         **policy_kwargs: Any,
     ) -> None:
