@@ -337,7 +337,10 @@ def test_external_report_table(tmp_path, monkeypatch):
     assert "interactions to 90 % of the best final return (405)" in table
     assert "| A2D | 3 | 450.00 [425.00, 475.00] | 500.00, 400.00, 450.00 | 4,096 | 3/3 | — |" in table
     assert "| PPO (view) | 3 | 150.00 [125.00, 175.00] | 100.00, 200.00, 150.00 | — | 0/3 | — |" in table
-    assert "A2D − PPO (view), medians: +0.600 of the return range." in table  # (450 - 150) / 500
+    # (450 - 150) / 500; PPO never reaches 405
+    assert (
+        "A2D − PPO (view), medians: +0.600 of the return range; interactions to 405: A2D 4,096, PPO (view) —." in table
+    )
     if importlib.util.find_spec("rliable") is not None:
         # The aggregate, normalised by CartPole's return range (0, 500): A2D's IQM over 3 runs is the middle one
         assert (tmp_path / "report" / "external_aggregate.png").is_file()

@@ -149,6 +149,10 @@ def _stale_cell(runs: list[dict[str, Any]]) -> str:
     return f"{count}/{len(runs)}" if count else "—"
 
 
+def _interactions(value: float | None) -> str:
+    return f"{value:,.0f}" if value is not None else "—"
+
+
 def external_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
     """The Markdown table of one external config: final return per method, interactions to 90 % of the best
     final return of any method, and A2D minus PPO on the view as a fraction of the env's return range."""
@@ -179,10 +183,11 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         f"| seeds reaching it{goal_column} | stale runs |",
         "|---|---|---|---|---|---|" + ("---|" if references else "") + "---|",
     ]
+    to_target: dict[str, float | None] = {}
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run for run in runs if run["result"] is not None]
         reached = [first_reaching(run, target) for run in finished]
-        median_reached = median_first_reaching(reached)
+        to_target[folder] = median_first_reaching(reached)
         goal_cell = ""
         if references:
             at_goal = sum(value >= goal - config.target_tolerance for value in finals[folder])
@@ -190,13 +195,17 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {f'{median_reached:,.0f}' if median_reached is not None else '—'} "
+            f"| {_interactions(to_target[folder])} "
             f"| {sum(value is not None for value in reached)}/{len(finished)}{goal_cell} "
             f"| {_stale_cell(runs)} |"
         )
     if "a2d" in medians and "ppo_view" in medians and high > low:
         gap = (medians["a2d"] - medians["ppo_view"]) / (high - low)
-        lines += ["", f"A2D − PPO (view), medians: {gap:+.3f} of the return range."]
+        lines += [
+            "",
+            f"A2D − PPO (view), medians: {gap:+.3f} of the return range; interactions to {target:.3g}: A2D "
+            f"{_interactions(to_target['a2d'])}, PPO (view) {_interactions(to_target['ppo_view'])}.",
+        ]
     return [*lines, ""]
 
 
