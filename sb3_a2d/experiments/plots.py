@@ -16,7 +16,7 @@ import numpy as np
 import a2d_envs  # noqa: F401  (registers the ids)
 from sb3_a2d.experiments.families import GRIDWORLD
 from sb3_a2d.experiments.storage import read_runs as read_run_list
-from sb3_a2d.experiments.summaries import curves, first_reaching, median_first_reaching, quartiles
+from sb3_a2d.experiments.summaries import curves, first_reaching, format_interactions, median_first_reaching, quartiles
 
 ENVS = {name: env.env_id for name, env in GRIDWORLD.envs.items()}
 METHODS = GRIDWORLD.methods
@@ -172,7 +172,6 @@ def table(runs: Runs) -> str:
         finished = [run for run in method_runs if run["result"] is not None]
         finals = [run["result"]["final_trainee_return"] for run in finished]
         reached = [first_reaching(run, target) for run in finished]
-        median_reached = median_first_reaching(reached)
         paper = paper_claim(env, folder)
         seconds = [run["result"]["wall_clock_s"] for run in finished]
         lines.append(
@@ -180,7 +179,7 @@ def table(runs: Runs) -> str:
             f"| {', '.join(f'{value:.2f}' for value in finals) or '—'} "
             f"| {paper} | {sum(final >= target for final in finals)}/{len(finished)} (≥ {target:g}) "
             f"| {sum(value is not None for value in reached)}/{len(finished)} "
-            f"| {f'{median_reached:,.0f}' if median_reached is not None else '—'} "
+            f"| {format_interactions(median_first_reaching(reached))} "
             f"| {f'{np.median(seconds):.0f} s' if seconds else '—'} "
             f"| {f'{stale_count(method_runs)}/{len(method_runs)}' if stale_count(method_runs) else '—'} |"
         )

@@ -21,7 +21,13 @@ import numpy as np
 
 from sb3_a2d.experiments import storage
 from sb3_a2d.experiments.families import FAMILIES, EnvConfig, Family
-from sb3_a2d.experiments.summaries import curves, first_reaching, median_first_reaching, quartiles
+from sb3_a2d.experiments.summaries import (
+    curves,
+    first_reaching,
+    format_interactions,
+    median_first_reaching,
+    quartiles,
+)
 
 #: Stale runs listed by name in the refusal (the rest are counted)
 LISTED_STALE = 20
@@ -149,10 +155,6 @@ def _stale_cell(runs: list[dict[str, Any]]) -> str:
     return f"{count}/{len(runs)}" if count else "—"
 
 
-def _interactions(value: float | None) -> str:
-    return f"{value:,.0f}" if value is not None else "—"
-
-
 def external_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
     """The Markdown table of one external config: final return per method, interactions to 90 % of the best
     final return of any method, and A2D minus PPO on the view as a fraction of the env's return range."""
@@ -195,7 +197,7 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {_interactions(to_target[folder])} "
+            f"| {format_interactions(to_target[folder])} "
             f"| {sum(value is not None for value in reached)}/{len(finished)}{goal_cell} "
             f"| {_stale_cell(runs)} |"
         )
@@ -204,7 +206,7 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines += [
             "",
             f"A2D − PPO (view), medians: {gap:+.3f} of the return range; interactions to {target:.3g}: A2D "
-            f"{_interactions(to_target['a2d'])}, PPO (view) {_interactions(to_target['ppo_view'])}.",
+            f"{format_interactions(to_target['a2d'])}, PPO (view) {format_interactions(to_target['ppo_view'])}.",
         ]
     return [*lines, ""]
 

@@ -42,6 +42,11 @@ def median_first_reaching(reached: Sequence[float | None]) -> float | None:
     return median if np.isfinite(median) else None
 
 
+def format_interactions(value: float | None) -> str:
+    """A table cell of :func:`median_first_reaching`: ``12,345``, or ``—`` where there is none."""
+    return f"{value:,.0f}" if value is not None else "—"
+
+
 def curves(runs: list[dict[str, Any]], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Interactions and the median and quartiles of ``column`` over seeds, row by row (the runs of one method
     evaluate at the same interactions; curves end with the shortest run)."""
