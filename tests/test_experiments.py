@@ -386,7 +386,7 @@ def test_median_first_reaching_counts_a_run_that_never_reaches_as_the_latest():
     assert median_first_reaching([20.0, 30.0, 20.0]) == 20.0
     assert median_first_reaching([10.0, None, 40.0]) == 40.0
     assert median_first_reaching([10.0, 30.0, 20.0, None]) == 25.0
-    # Reached on fewer than half the runs: no median, however early the one that did
+    # Reached on at most half the runs: no median, however early the ones that did
     assert median_first_reaching([10.0, None, None]) is None
     assert median_first_reaching([10.0, None]) is None
     assert median_first_reaching([]) is None

@@ -30,8 +30,8 @@ def first_reaching(run: dict[str, Any], target: float, column: str = "trainee_re
 
 def median_first_reaching(reached: Sequence[float | None]) -> float | None:
     """The median over runs of the interactions at which each first reached a target (``first_reaching``), a run
-    that never did counting as later than every run that did; ``None`` where that median is such a run (fewer
-    than half the runs reached it) or there are no runs.
+    that never did counting as later than every run that did; ``None`` where that median is such a run (at most
+    half the runs reached it) or there are no runs.
 
     A median over the runs that reached the target alone would favour a method that often never does: one that
     reaches it early on one seed of three would look faster than one that reaches it a little later on all three.
