@@ -21,7 +21,13 @@ import numpy as np
 
 from sb3_a2d.experiments import storage
 from sb3_a2d.experiments.families import FAMILIES, EnvConfig, Family
-from sb3_a2d.experiments.summaries import curves, first_reaching, median_first_reaching, quartiles
+from sb3_a2d.experiments.summaries import (
+    curves,
+    first_reaching,
+    format_interactions,
+    median_first_reaching,
+    quartiles,
+)
 
 #: Stale runs listed by name in the refusal (the rest are counted)
 LISTED_STALE = 20
@@ -179,10 +185,11 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         f"| seeds reaching it{goal_column} | stale runs |",
         "|---|---|---|---|---|---|" + ("---|" if references else "") + "---|",
     ]
+    to_target: dict[str, float | None] = {}
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run for run in runs if run["result"] is not None]
         reached = [first_reaching(run, target) for run in finished]
-        median_reached = median_first_reaching(reached)
+        to_target[folder] = median_first_reaching(reached)
         goal_cell = ""
         if references:
             at_goal = sum(value >= goal - config.target_tolerance for value in finals[folder])
@@ -190,13 +197,17 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {f'{median_reached:,.0f}' if median_reached is not None else '—'} "
+            f"| {format_interactions(to_target[folder])} "
             f"| {sum(value is not None for value in reached)}/{len(finished)}{goal_cell} "
             f"| {_stale_cell(runs)} |"
         )
     if "a2d" in medians and "ppo_view" in medians and high > low:
         gap = (medians["a2d"] - medians["ppo_view"]) / (high - low)
-        lines += ["", f"A2D − PPO (view), medians: {gap:+.3f} of the return range."]
+        lines += [
+            "",
+            f"A2D − PPO (view), medians: {gap:+.3f} of the return range; interactions to {target:.3g}: A2D "
+            f"{format_interactions(to_target['a2d'])}, PPO (view) {format_interactions(to_target['ppo_view'])}.",
+        ]
     return [*lines, ""]
 
 
