@@ -152,12 +152,16 @@ def test_stored_trainee_distribution_is_the_trainees_at_the_update(algo, action_
 
 @ALGOS
 def test_expert_divergence_coef_pulls_the_expert_to_the_trainee(algo):
-    """With the advantages zeroed and no entropy bonus, only the divergence term moves the expert's actor."""
+    """With the advantages zeroed and no entropy bonus, only the divergence term moves the expert's actor (PPO's
+    value loss is off too: it would move the actor through the expert's shared features extractor)."""
+    # TRPO's value fits keep off the actor's parameters; PPO takes its default 10 epochs of steps
+    no_value_loss = {"vf_coef": 0.0, "n_epochs": 10} if algo is A2D else {}
 
     def divergence_after_refine(coef: float) -> tuple[float, float]:
         model = algo(
-            "MultiInputPolicy", tiger_door(), beta=0.0, ent_coef=0.0, expert_divergence_coef=coef, seed=0, **SMALL[algo]
-        )
+            "MultiInputPolicy", tiger_door(), beta=0.0, ent_coef=0.0, expert_divergence_coef=coef, seed=0,
+            **{**SMALL[algo], **no_value_loss},
+        )  # fmt: skip
         sharpen(model.expert)
         fresh_rollout(model)
         model.rollout_buffer.advantages[:] = 0.0

@@ -88,8 +88,18 @@ def test_keywise_extractor_refuses_an_extractor_without_per_key_modules():
         def __init__(self, observation_space: spaces.Dict) -> None:
             super().__init__(observation_space, 8)
 
-    with pytest.raises(TypeError, match=r"one module per key.*expert_trunk_dim=None"):
+    with pytest.raises(TypeError, match=r"one module per key.*got Flat"):
         KeywiseExtractor(_image_and_vector_space(), combined_extractor_class=Flat)
+
+
+class _FlatDict(BaseFeaturesExtractor):
+    """A user's own Dict extractor, without a module per key: every key flattened into one vector."""
+
+    def __init__(self, observation_space: spaces.Dict) -> None:
+        super().__init__(observation_space, sum(int(np.prod(space.shape)) for space in observation_space.values()))
+
+    def forward(self, observations: dict) -> th.Tensor:
+        return th.cat([observations[key].flatten(1) for key in sorted(observations)], dim=1)
 
 
 def _tiger_door(keys):
@@ -101,9 +111,9 @@ def _tiger_door(keys):
 
 
 def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
-    """With expert_trunk_dim, an expert that reads the trainee's keys beside privileged ones has a KeywiseExtractor
-    around the extractor it is given; one on privileged keys alone, a trainee, or the default keep the extractor as
-    given."""
+    """By default an expert that reads the trainee's keys beside privileged ones has a KeywiseExtractor around the
+    extractor it is given; one on privileged keys alone, a trainee, an extractor without per-key modules, or
+    expert_trunk_dim=None keep the extractor as given."""
     path = "sb3_a2d.common.torch_layers.SmallCNNCombinedExtractor"
     small = dict(n_steps=64, batch_size=64, imitation_buffer_size=128)
     model = A2D(
@@ -129,8 +139,19 @@ def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
         policy_kwargs=dict(expert_trunk_dim=64), **small,
     )  # fmt: skip
     assert type(state_only.expert.features_extractor) is CombinedExtractor
-    as_given = A2D("MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",), **small)
+    default = A2D("MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",), **small)
+    assert [trunk[0].out_features for trunk in default.expert.features_extractor.trunks.values()] == [64, 64]
+    assert type(default.trainee.features_extractor) is CombinedExtractor
+    as_given = A2D(
+        "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),
+        policy_kwargs=dict(expert_trunk_dim=None), **small,
+    )  # fmt: skip
     assert type(as_given.expert.features_extractor) is CombinedExtractor
+    own = A2D(
+        "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),
+        policy_kwargs=dict(features_extractor_class=_FlatDict), **small,
+    )  # fmt: skip
+    assert type(own.expert.features_extractor) is _FlatDict
     wide = A2D(
         "MultiInputPolicy", _tiger_door(("state", "compact")), trainee_keys=("compact",),
         policy_kwargs=dict(expert_trunk_dim=8, activation_fn="torch.nn.ReLU"), **small,

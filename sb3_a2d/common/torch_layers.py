@@ -114,6 +114,11 @@ def _features_of(module: nn.Module, space: spaces.Space) -> int:
     return int(features.flatten(1).shape[1])
 
 
+#: Extractor classes that hold one module per key (an ``extractors`` ModuleDict), which A2D's expert puts inside a
+#: :class:`KeywiseExtractor` by default (with their subclasses)
+PER_KEY_EXTRACTORS: tuple[type[BaseFeaturesExtractor], ...] = (CombinedExtractor, SmallCNNCombinedExtractor)
+
+
 class KeywiseExtractor(BaseFeaturesExtractor):
     """Each key of a Dict observation through its own extractor and then its own layer of ``trunk_dim`` units, the
     keys' layers side by side.
@@ -144,9 +149,8 @@ class KeywiseExtractor(BaseFeaturesExtractor):
         if not isinstance(extractors, nn.ModuleDict):
             raise TypeError(
                 f"KeywiseExtractor needs an extractor with one module per key (an `extractors` ModuleDict, as SB3's "
-                f"CombinedExtractor), got {combined_extractor_class.__name__}. Pass such a class as the "
-                "features_extractor_class, or, for A2D's expert, policy_kwargs=dict(expert_trunk_dim=None) to use "
-                "the given extractor as it is."
+                f"CombinedExtractor), got {combined_extractor_class.__name__}. Pass such a class as "
+                "combined_extractor_class, or use the extractor on its own."
             )
         widths = {key: _features_of(module, observation_space[key]) for key, module in extractors.items()}
         super().__init__(observation_space, features_dim=trunk_dim * len(widths))

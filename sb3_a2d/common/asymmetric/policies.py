@@ -17,7 +17,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_a2d.common.asymmetric.keys import AsymmetricKeys, sub_space
-from sb3_a2d.common.torch_layers import KeywiseExtractor
+from sb3_a2d.common.torch_layers import PER_KEY_EXTRACTORS, KeywiseExtractor
 
 
 def import_class(path_or_class: str | type) -> type:
@@ -170,7 +170,9 @@ class A2DPolicy(BasePolicy):
         extractor is a :class:`~sb3_a2d.common.torch_layers.KeywiseExtractor` around the one it is given
         (``features_extractor_class``, SB3's ``CombinedExtractor`` by default), with a layer of this many units
         for each key, so that a few deployable inputs are not a small part of what each unit of one shared first
-        layer reads beside a large privileged state. None: the given extractor as it is
+        layer reads beside a large privileged state. An extractor that does not hold one module per key (one of
+        :data:`~sb3_a2d.common.torch_layers.PER_KEY_EXTRACTORS` or their subclasses) is kept as it is, as it is
+        with None
     :param use_sde: Must be False (kept for SB3's constructor signature)
     :param policy_kwargs: Keyword arguments shared by expert and trainee (e.g. ``net_arch``,
         ``features_extractor_class``); classes may be given as dotted-path strings
@@ -239,9 +241,10 @@ class A2DPolicy(BasePolicy):
 
     @staticmethod
     def _keywise_kwargs(trunk_dim: int, kwargs: dict[str, Any]) -> dict[str, Any]:
-        """The expert's keyword arguments with its features extractor inside a ``KeywiseExtractor``."""
+        """The expert's keyword arguments with its features extractor inside a ``KeywiseExtractor``, where that
+        extractor holds one module per key."""
         extractor_class = import_class(kwargs.get("features_extractor_class", CombinedExtractor))
-        if issubclass(extractor_class, KeywiseExtractor):
+        if issubclass(extractor_class, KeywiseExtractor) or not issubclass(extractor_class, PER_KEY_EXTRACTORS):
             return kwargs
         return {
             **kwargs,
