@@ -160,3 +160,22 @@ def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
     assert isinstance(wide.expert.features_extractor.trunks["state"][1], th.nn.ReLU)
     with pytest.raises(ValueError, match="expert_trunk_dim must be a positive int"):
         A2D("MultiInputPolicy", _tiger_door(("state", "image")), policy_kwargs=dict(expert_trunk_dim=0), **small)
+
+
+def test_a_model_saved_with_one_first_layer_loads_as_the_error_says(tmp_path):
+    """A model whose expert read all its keys through one first layer, saved without expert_trunk_dim in its
+    policy_kwargs (as every model was before the per-key layer), does not fit today's default expert: the error
+    says how to load it, and that way loads it with the saved parameters."""
+    small = dict(n_steps=64, batch_size=64, imitation_buffer_size=128)
+    env = _tiger_door(("state", "compact"))
+    model = A2D("MultiInputPolicy", env, trainee_keys=("compact",), policy_kwargs=dict(expert_trunk_dim=None), **small)
+    model.policy_kwargs = {}  # as saved before the argument existed
+    model.save(tmp_path / "model.zip")
+    with pytest.raises(
+        ValueError, match=r"custom_objects=\{'policy_kwargs': \{<its policy_kwargs>, 'expert_trunk_dim'"
+    ):
+        A2D.load(tmp_path / "model.zip", env=env)
+    loaded = A2D.load(tmp_path / "model.zip", env=env, custom_objects={"policy_kwargs": {"expert_trunk_dim": None}})
+    assert type(loaded.expert.features_extractor) is CombinedExtractor
+    for saved, read in zip(model.policy.parameters(), loaded.policy.parameters()):
+        assert th.equal(saved, read)

@@ -38,6 +38,7 @@ from sb3_a2d.common.asymmetric.policies import (
     distribution_from_params,
 )
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples, ValueBatch
+from sb3_a2d.common.torch_layers import KeywiseExtractor
 from sb3_a2d.common.validation import (
     A2D_RULES,
     ADAPTIVE_DIVERGENCE_COEF_RANGE,
@@ -986,11 +987,19 @@ class A2DAlgorithm(OnPolicyAlgorithm):
         except RuntimeError as error:
             if "state_dict" not in str(error):
                 raise
+            trunk_hint = ""
+            if isinstance(getattr(self.expert, "features_extractor", None), KeywiseExtractor):
+                trunk_hint = (
+                    " This model's expert reads each key through a layer of its own (A2DPolicy's expert_trunk_dim, "
+                    "64 by default); a model saved with one first layer over all the expert's keys (as every model "
+                    "was before that default) loads with custom_objects={'policy_kwargs': {<its policy_kwargs>, "
+                    "'expert_trunk_dim': None}}."
+                )
             raise ParameterMismatchError(
                 f"{type(self).__name__}: the parameters do not fit this model's networks, which read "
                 f"{self.network_keys} (use_q={self.use_q}): they were saved by a model whose networks read other "
                 "keys (or have another architecture). Build the model with the saved model's expert_keys, "
-                "trainee_keys, expert_reads_trainee_keys, use_q and policy_kwargs. Torch's error: "
+                f"trainee_keys, expert_reads_trainee_keys, use_q and policy_kwargs.{trunk_hint} Torch's error: "
                 f"{' '.join(str(error).split())[:400]}"
             ) from error
 
