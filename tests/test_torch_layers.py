@@ -164,7 +164,7 @@ def test_a2d_expert_reads_its_keys_through_their_own_layers(tmp_path):
 
 def test_a_model_saved_with_one_first_layer_loads_as_the_error_says(tmp_path):
     """A model whose expert read all its keys through one first layer, saved without expert_trunk_dim in its
-    policy_kwargs (as every model was before the per-key layer), does not fit today's default expert: the error
+    policy_kwargs (as every model was before the per-key layer), does not fit the default expert: the error
     says how to load it, and that way loads it with the saved parameters."""
     small = dict(n_steps=64, batch_size=64, imitation_buffer_size=128)
     env = _tiger_door(("state", "compact"))
