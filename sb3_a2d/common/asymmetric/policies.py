@@ -244,7 +244,7 @@ class A2DPolicy(BasePolicy):
         """The expert's keyword arguments with its features extractor inside a ``KeywiseExtractor``, where that
         extractor holds one module per key."""
         extractor_class = import_class(kwargs.get("features_extractor_class", CombinedExtractor))
-        if issubclass(extractor_class, KeywiseExtractor) or not issubclass(extractor_class, PER_KEY_EXTRACTORS):
+        if not issubclass(extractor_class, PER_KEY_EXTRACTORS):  # a KeywiseExtractor too: it is not one of them
             return kwargs
         return {
             **kwargs,
