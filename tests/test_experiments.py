@@ -196,6 +196,14 @@ def test_runs_are_planned_seed_by_seed_with_the_expert_first():
     assert all(spec.out == "results/gridworld" and spec.suite == "gridworld" for spec in specs)
 
 
+def test_an_env_with_its_own_evaluation_size_gets_it_unless_the_command_asks_for_another():
+    envs = ["--suite", "external", "--env", "LavaGapS7-View3", "MemoryS7-View3-Stack4", "--methods", "ppo_view"]
+    planned = {spec.env: spec.eval_episodes for spec in plan_runs(run_parser().parse_args(envs))}
+    assert planned == {"LavaGapS7-View3": EXTERNAL.eval_episodes, "MemoryS7-View3-Stack4": 256}
+    asked = plan_runs(run_parser().parse_args([*envs, "--eval-episodes", "8"]))
+    assert [spec.eval_episodes for spec in asked] == [8, 8]
+
+
 def test_external_suite_is_built_from_the_zoo_entries():
     budgets = {
         "LavaGapS7-View3": 150_000,

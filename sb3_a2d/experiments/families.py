@@ -56,6 +56,7 @@ class EnvConfig:
     :param target_tolerance: A run reaches the target when its final return is at least the target minus this
     :param reference_drivers: Hand-coded drivers of a driving id (``a2d_envs.driving``) whose scores, as
         ``benchmarks/drivers.py`` measures them, the report shows beside the methods', the first one the target
+    :param eval_episodes: Episodes of an evaluation during training on this env (``None``: its family's)
     """
 
     env_id: str
@@ -65,6 +66,7 @@ class EnvConfig:
     reference_returns: dict[str, float] = field(default_factory=dict)
     target_tolerance: float = 0.0
     reference_drivers: tuple[str, ...] = ()
+    eval_episodes: int | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +104,11 @@ class Family:
     expert_budget: int | None
     final_evaluation: str = "returns"
     report_metric: str = "final_trainee_return"
+
+    def env_eval_episodes(self, env: str) -> int:
+        """Episodes of an evaluation during training on ``env``: the env's own number, else the family's."""
+        own = self.envs[env].eval_episodes
+        return own if own is not None else self.eval_episodes
 
     def method_settings(self, method: str, env: str) -> tuple[tuple[str, ...], dict[str, Any]]:
         """The observation keys and entry overrides of ``method`` on ``env``, with the env's key renames applied.
@@ -250,8 +257,13 @@ EXTERNAL = Family(
         ),
         "DoorKey-5x5-View3": EnvConfig("a2d_envs/MiniGrid-DoorKey-5x5-View3-v0", (0.0, 1.0), requires=_MINIGRID),
         "LavaGapS7-RGB": EnvConfig("a2d_envs/MiniGrid-LavaGapS7-RGB-v0", (0.0, 1.0), key_map=_RGB, requires=_MINIGRID),
+        # Once its 4 frames no longer show the object, a policy on the view picks one of the two at random: the
+        # trainees' returns level off near half the best, where an episode either succeeds or fails, the widest
+        # spread a [0, 1] return can have. More episodes per evaluation keep that noise small next to the gap between
+        # the plateau and the interactions-to-target threshold, which would otherwise decide when a run first crosses
+        # it
         "MemoryS7-View3-Stack4": EnvConfig(
-            "a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0", (0.0, 1.0), requires=_MINIGRID
+            "a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0", (0.0, 1.0), requires=_MINIGRID, eval_episodes=256
         ),
         "CartPole-HiddenVelocity": EnvConfig("a2d_envs/CartPole-HiddenVelocity-v0", (0.0, 500.0)),
         "Pendulum-HiddenVelocity": EnvConfig("a2d_envs/Pendulum-HiddenVelocity-v0", (PENDULUM_MIN_RETURN, 0.0)),

@@ -1048,7 +1048,9 @@ def run_parser() -> argparse.ArgumentParser:
         help="env steps an evaluation stops after (gridworld: the paper's 2000)",
     )
     parser.add_argument(
-        "--eval-episodes", type=_bounded_int(1, "pass episodes per evaluation, e.g. --eval-episodes 100")
+        "--eval-episodes",
+        type=_bounded_int(1, "pass episodes per evaluation, e.g. --eval-episodes 100"),
+        help="episodes of an evaluation during training, on every env (default: the suite's, or an env's own)",
     )
     parser.add_argument(
         "--final-eval-episodes",
@@ -1147,7 +1149,6 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
         out=str(args.out if args.out is not None else Path("results") / family.name),
         eval_freq=args.eval_freq if args.eval_freq is not None else family.eval_freq,
         eval_interactions=args.eval_interactions if args.eval_interactions is not None else family.eval_interactions,
-        eval_episodes=args.eval_episodes if args.eval_episodes is not None else family.eval_episodes,
         final_eval_episodes=args.final_eval_episodes
         if args.final_eval_episodes is not None
         else family.final_eval_episodes,
@@ -1158,7 +1159,15 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
         device=args.device,
     )
     return [
-        RunSpec(env, method, seed, budgets[env], overrides=overrides if method != "rl_mdp" else (), **settings)
+        RunSpec(
+            env,
+            method,
+            seed,
+            budgets[env],
+            overrides=overrides if method != "rl_mdp" else (),
+            eval_episodes=args.eval_episodes if args.eval_episodes is not None else family.env_eval_episodes(env),
+            **settings,
+        )
         for seed in range(args.first_seed, args.first_seed + args.seeds)
         for method in methods
         for env in envs
