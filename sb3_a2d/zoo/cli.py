@@ -5,8 +5,9 @@ there).
 ``train``, compared with ``python -m rl_zoo3.train``:
 
 - ``-conf`` defaults to this package's ``zoo_configs/<algo>.yml`` (see :func:`sb3_a2d.zoo.default_config_file`);
-- PyTorch runs on one thread (``--num-threads 1``): for these small networks more threads cost more than they
-  give, and much more on a shared CPU, where the threads wait for each other; ``--num-threads N`` overrides it;
+- PyTorch runs on one thread (``--num-threads 1``): these networks are small, so more threads speed one run up
+  only a little on an otherwise idle machine, and slow it down on a shared CPU, where the threads wait for each
+  other; ``--num-threads N`` overrides it;
 - a progress bar is on (``--no-progress`` turns it off) and TensorBoard logs go to ``<log folder>/tensorboard``
   (``-tb`` moves them, ``--no-tensorboard`` turns them off); neither applies to ``--optimize``;
 - the experiment manager is :class:`sb3_a2d.zoo.A2DExperimentManager` (stochastic evaluation on the gridworlds,
