@@ -257,11 +257,10 @@ EXTERNAL = Family(
         ),
         "DoorKey-5x5-View3": EnvConfig("a2d_envs/MiniGrid-DoorKey-5x5-View3-v0", (0.0, 1.0), requires=_MINIGRID),
         "LavaGapS7-RGB": EnvConfig("a2d_envs/MiniGrid-LavaGapS7-RGB-v0", (0.0, 1.0), key_map=_RGB, requires=_MINIGRID),
-        # Once its 4 frames no longer show the object, a policy on the view picks one of the two at random: the
-        # trainees' returns level off near half the best, where an episode either succeeds or fails, the widest
-        # spread a [0, 1] return can have. More episodes per evaluation keep that noise small next to the gap between
-        # the plateau and the interactions-to-target threshold, which would otherwise decide when a run first crosses
-        # it
+        # A policy on the view picks one of the two objects at random once its 4 frames no longer show the first, so
+        # returns level off near one half, where an episode either succeeds or fails: the widest spread a [0, 1]
+        # return can have. More episodes per evaluation keep that noise small next to the gap between such a plateau
+        # and the interactions-to-target threshold, which would otherwise decide when a run first crosses it
         "MemoryS7-View3-Stack4": EnvConfig(
             "a2d_envs/MiniGrid-MemoryS7-View3-Stack4-v0", (0.0, 1.0), requires=_MINIGRID, eval_episodes=256
         ),
