@@ -177,5 +177,5 @@ def test_a_model_saved_with_one_first_layer_loads_as_the_error_says(tmp_path):
         A2D.load(tmp_path / "model.zip", env=env)
     loaded = A2D.load(tmp_path / "model.zip", env=env, custom_objects={"policy_kwargs": {"expert_trunk_dim": None}})
     assert type(loaded.expert.features_extractor) is CombinedExtractor
-    for saved, read in zip(model.policy.parameters(), loaded.policy.parameters()):
+    for saved, read in zip(model.policy.parameters(), loaded.policy.parameters(), strict=True):
         assert th.equal(saved, read)
