@@ -537,3 +537,36 @@ def test_memory_reference_returns_are_the_envs_own():
         "best memoryless": TigerDoorMemoryEnv.memoryless_optimum,
         "MDP optimum": TigerDoorMemoryEnv.mdp_optimum,
     }
+
+
+def test_evaluation_leaves_training_as_it_would_be_without_it(tmp_path):
+    """Evaluations draw their actions from a generator of their own: torch's global generator is as before, an
+    evaluation repeats exactly at the same step, and a run evaluated twice as often trains to the same end."""
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_a2d.experiments.evaluation import evaluate_model
+
+    env = make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=0)
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=3)
+    th.manual_seed(11)
+    before = th.get_rng_state()
+    first = evaluate_model(model, make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=1), 6, None)
+    assert th.equal(th.get_rng_state(), before)
+    again = evaluate_model(model, make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=1), 6, None)
+    compared = ("trainee_return", "trainee_return_se", "trainee_episodes", "deterministic_return")
+    assert [first[key] for key in compared] == [again[key] for key in compared]
+
+    runs = []
+    for eval_freq in ("2048", "4096"):
+        out = tmp_path / eval_freq
+        argv = ["run", "--env", "TigerDoor", "--methods", "a2d_compact", "--out", str(out), *TINY]
+        main([*argv, "--budget", "4096", "--eval-freq", eval_freq])
+        folder = next((out / "TigerDoor").glob("a2d_compact*/seed_0"))
+        result = json.loads((folder / "result.json").read_text())
+        # F(psi) after the last projection: a number of the training alone (the returns depend on the eval env's
+        # episodes too, which go on from one evaluation to the next)
+        runs.append((len(read_progress(folder)), result["final_divergence"]))
+    assert runs[0][0] > runs[1][0]  # evaluated more often
+    assert runs[0][1] == runs[1][1]  # and trained to the same networks

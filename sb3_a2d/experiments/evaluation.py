@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
 #: SB3's ``predict(observation, state, episode_start, deterministic) -> (actions, state)`` on a batch of VecEnv
@@ -95,6 +96,10 @@ def evaluate_model(
     """One evaluation row of a model: the deployed policy's stochastic and deterministic returns, and, for A2D,
     its expert's return, F(psi) and beta.
 
+    The stochastic policies' actions are drawn from a torch generator of the evaluation's own, seeded by the
+    model's seed and its step count, and torch's global generator is left as it was: so training goes on exactly
+    as without the evaluation, and how often or how long a run is evaluated does not change its training.
+
     :param model: An SB3 model (A2D's deployed policy is its trainee)
     :param eval_env: Evaluation VecEnv with the model's keys
     :param max_episodes: Episodes of the stochastic evaluation (the deterministic one takes at most 100)
@@ -103,10 +108,25 @@ def evaluate_model(
     :return: ``trainee_return`` (stochastic), ``trainee_return_se``, ``trainee_episodes``,
         ``deterministic_return``, ``expert_return``, ``divergence``, ``beta`` (NaN where they do not apply)
     """
-    from sb3_a2d import A2DAlgorithm
-
     if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
         sync_envs_normalization(model.get_env(), eval_env)
+    with th.random.fork_rng(devices=[]):
+        th.manual_seed(evaluation_seed(model.seed, model.num_timesteps))
+        return _evaluation_row(model, eval_env, max_episodes, max_interactions, balanced)
+
+
+def evaluation_seed(seed: int | None, num_timesteps: int) -> int:
+    """The seed of the torch generator an evaluation of a model with ``seed`` after ``num_timesteps`` steps draws
+    its actions from: a function of both, so repeated evaluations of one run, and evaluations of runs with other
+    seeds, draw different actions."""
+    return int(np.random.SeedSequence([0 if seed is None else seed, num_timesteps]).generate_state(1)[0])
+
+
+def _evaluation_row(
+    model: Any, eval_env: VecEnv, max_episodes: int, max_interactions: int | None, balanced: bool
+) -> dict[str, float]:
+    """:func:`evaluate_model`'s row, drawing from whatever generator is current."""
+    from sb3_a2d import A2DAlgorithm
 
     trainee = model.predict
     stochastic = evaluate_returns(trainee, eval_env, False, max_episodes, max_interactions, balanced)
