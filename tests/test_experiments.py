@@ -540,8 +540,9 @@ def test_memory_reference_returns_are_the_envs_own():
 
 
 def test_evaluation_leaves_training_as_it_would_be_without_it(tmp_path):
-    """Evaluations draw their actions from a generator of their own: torch's global generator is as before, an
-    evaluation repeats exactly at the same step, and a run evaluated twice as often trains to the same end."""
+    """An evaluation is a function of the model and its step count: torch's global generator is as before, an
+    evaluation repeats exactly at the same step, and a run evaluated twice as often trains to the same networks and
+    ends with the same final evaluation."""
     import gymnasium as gym
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
@@ -565,8 +566,7 @@ def test_evaluation_leaves_training_as_it_would_be_without_it(tmp_path):
         main([*argv, "--budget", "4096", "--eval-freq", eval_freq])
         folder = next((out / "TigerDoor").glob("a2d_compact*/seed_0"))
         result = json.loads((folder / "result.json").read_text())
-        # F(psi) after the last projection: a number of the training alone (the returns depend on the eval env's
-        # episodes too, which go on from one evaluation to the next)
-        runs.append((len(read_progress(folder)), result["final_divergence"]))
+        # F(psi) after the last projection is a number of the training alone
+        runs.append((len(read_progress(folder)), result["final_divergence"], result["final_trainee_return"]))
     assert runs[0][0] > runs[1][0]  # evaluated more often
-    assert runs[0][1] == runs[1][1]  # and trained to the same networks
+    assert runs[0][1:] == runs[1][1:]  # trained to the same networks, and its final evaluation is the same

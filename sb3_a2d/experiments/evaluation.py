@@ -96,9 +96,11 @@ def evaluate_model(
     """One evaluation row of a model: the deployed policy's stochastic and deterministic returns, and, for A2D,
     its expert's return, F(psi) and beta.
 
-    The stochastic policies' actions are drawn from a torch generator of the evaluation's own, seeded by the
-    model's seed and its step count, and torch's global generator is left as it was: so training goes on exactly
-    as without the evaluation, and how often or how long a run is evaluated does not change its training.
+    An evaluation is a function of the model and its step count alone: ``eval_env`` is seeded, and the stochastic
+    policies' actions drawn from a torch generator of the evaluation's own, with :func:`evaluation_seed`, and
+    torch's global generator is left as it was. So training goes on exactly as without the evaluation, how often a
+    run is evaluated changes neither its training nor its other evaluations, and the runs of other methods with
+    the same seed are evaluated on the same episodes' starts at the same step count.
 
     :param model: An SB3 model (A2D's deployed policy is its trainee)
     :param eval_env: Evaluation VecEnv with the model's keys
@@ -110,15 +112,17 @@ def evaluate_model(
     """
     if hasattr(model, "get_vec_normalize_env") and model.get_vec_normalize_env() is not None:
         sync_envs_normalization(model.get_env(), eval_env)
+    seed = evaluation_seed(model.seed, model.num_timesteps)
+    eval_env.seed(seed)
     with th.random.fork_rng(devices=[]):
-        th.manual_seed(evaluation_seed(model.seed, model.num_timesteps))
+        th.manual_seed(seed)
         return _evaluation_row(model, eval_env, max_episodes, max_interactions, balanced)
 
 
 def evaluation_seed(seed: int | None, num_timesteps: int) -> int:
-    """The seed of the torch generator an evaluation of a model with ``seed`` after ``num_timesteps`` steps draws
-    its actions from: a function of both, so repeated evaluations of one run, and evaluations of runs with other
-    seeds, draw different actions."""
+    """The seed of an evaluation of a model with ``seed`` after ``num_timesteps`` steps (of its env's episodes and of
+    the generator of its actions): a function of both, so that each evaluation of a run, and the runs of other
+    seeds, see other episodes."""
     return int(np.random.SeedSequence([0 if seed is None else seed, num_timesteps]).generate_state(1)[0])
 
 
