@@ -877,11 +877,15 @@ class A2DAlgorithm(OnPolicyAlgorithm):
             expert_distribution = self.policy.expert_distribution(batch)
         return kl_divergence(expert_distribution, self.policy.trainee_distribution(batch)).mean()
 
-    def divergence_on_buffer(self, batch_size: int = 1024) -> float:
+    def divergence_on_buffer(self, batch_size: int = 256) -> float:
         """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) under the current policies, over the newest rollout's
         observations in the imitation buffer D. Those are samples of the occupancy of the mixture now, which F's
         expectation is over; D's older rollouts came from earlier mixtures (and measuring them every iteration
-        would cost a pass over D)."""
+        would cost a pass over D).
+
+        :param batch_size: Observations per forward pass; on a CPU an image network costs more per observation in
+            batches much larger than the projection's, whose activations no longer fit in the cache
+        """
         self.policy.set_training_mode(False)
         total, count = 0.0, 0
         with th.no_grad():

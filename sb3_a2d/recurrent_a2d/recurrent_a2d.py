@@ -225,7 +225,7 @@ class RecurrentA2D(A2D):
         kl = kl_divergence(expert_distribution, trainee_distribution)
         return th.sum(batch.mask * kl) / th.sum(batch.mask)
 
-    def divergence_on_buffer(self, batch_size: int = 1024) -> float:
+    def divergence_on_buffer(self, batch_size: int = 256) -> float:
         """F(psi) along D's timelines, each run whole through the trainee's LSTM from its oldest stored state (reset
         at episode starts); the LSTM states met on the way replace the stored ones.
 
