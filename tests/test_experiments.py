@@ -555,7 +555,8 @@ def test_evaluation_leaves_training_as_it_would_be_without_it(tmp_path):
     before = th.get_rng_state()
     first = evaluate_model(model, make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=1), 6, None)
     assert th.equal(th.get_rng_state(), before)
-    again = evaluate_model(model, make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=1), 6, None)
+    # whatever seed the evaluation env was made with: the evaluation seeds it
+    again = evaluate_model(model, make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=5), 6, None)
     compared = ("trainee_return", "trainee_return_se", "trainee_episodes", "deterministic_return")
     assert [first[key] for key in compared] == [again[key] for key in compared]
 

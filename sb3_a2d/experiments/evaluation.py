@@ -114,7 +114,9 @@ def evaluate_model(
         sync_envs_normalization(model.get_env(), eval_env)
     seed = evaluation_seed(model.seed, model.num_timesteps)
     eval_env.seed(seed)
-    with th.random.fork_rng(devices=[]):
+    # A model on a GPU samples its actions there: that device's generator is put back too
+    device = th.device(model.device)
+    with th.random.fork_rng(devices=[device.index or 0] if device.type == "cuda" else []):
         th.manual_seed(seed)
         return _evaluation_row(model, eval_env, max_episodes, max_interactions, balanced)
 
