@@ -598,7 +598,7 @@ def test_save_load_round_trip(tmp_path, algo):
     if algo is A2D:
         assert (loaded.n_epochs, loaded.clip_range(1.0), loaded.target_kl) == (2, 0.2, None)
     else:
-        assert (loaded.n_critic_updates, loaded.target_kl, loaded.cg_damping) == (2, 0.01, 0.1)
+        assert (loaded.n_critic_updates, loaded.target_kl, loaded.cg_damping) == (2, 0.015, 0.1)
     # D is not saved: it refills from the next rollouts
     assert loaded.imitation_buffer.size() == 0
     loaded.learn(64, reset_num_timesteps=False)

@@ -50,6 +50,10 @@ class A2DTRPO(A2DAlgorithm):
 
     :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
     :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
+    :param imitation_epochs: Passes over D per iteration in the projection step; one, where
+        :class:`~sb3_a2d.A2D` takes two: the trainee follows a trust-region step of the expert closely within one
+        pass, each observation stays in D for more than one iteration, and a pass over D of images is a large part
+        of an iteration's cost on a CPU
     :param imitation_batch_size: Minibatch size of the projection step; larger than :class:`~sb3_a2d.A2D`'s (SB3's
         PPO minibatch): the projection is a regression on D, and on a CPU a small minibatch costs much more per
         sample (the network's fixed cost per call, one optimizer step per minibatch), while the trainee, fitted to
@@ -58,13 +62,18 @@ class A2DTRPO(A2DAlgorithm):
         sb3-contrib's TRPO); lower than sb3-contrib's default: a faster value fit sharpens the expert's advantages,
         and with them its steps towards behaviour the trainee cannot copy, faster than the divergence term holds it
         back
-    :param batch_size: Minibatch size of the value functions' updates. It also sets how many steps the value
-        functions take per iteration, which the expert's advantages depend on: fewer, larger minibatches slow the
-        expert's learning per interaction
-    :param target_kl: The trust region: the largest KL between the expert before and after the step. With
-        a divergence weight > 0 the step is also no longer than the one that maximises the objective's
-        quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust region's edge
-        would lose more divergence than it gains, and the line search could reject every shortening of it
+    :param batch_size: Minibatch size of the value functions' updates, sb3-contrib TRPO's. It also sets how many
+        steps the value functions take per iteration, which the expert's advantages depend on: smaller minibatches
+        fit them more closely per interaction, but each step of these small networks costs a CPU mostly its fixed
+        overhead, so halving the minibatch nearly doubles the fit's cost, which is the largest part of an
+        iteration's update
+    :param target_kl: The trust region: the largest KL between the expert before and after the step; larger than
+        sb3-contrib TRPO's 0.01: the expert's reinforcement learning is the part of A2D that takes the most
+        interactions, and the divergence term (a fixed weight by default) bounds each step too, towards behaviour
+        the trainee can follow. With a divergence weight > 0 the step is no longer than the one that maximises the
+        objective's quadratic model, in which the divergence's curvature is the Fisher's: a step to the trust
+        region's edge would lose more divergence than it gains, and the line search could reject every shortening
+        of it
     :param n_critic_updates: Number of epochs of the value functions' updates per iteration
     :param cg_max_steps: Maximum number of steps of the conjugate gradient solver of the Fisher-vector product
     :param cg_damping: Damping of the Fisher-vector product
@@ -116,16 +125,16 @@ class A2DTRPO(A2DAlgorithm):
         expert: str | ActorCriticPolicy | None = None,
         use_q: bool = False,
         imitation_buffer_size: int = 5000,
-        imitation_epochs: int = 2,
+        imitation_epochs: int = 1,
         imitation_batch_size: int = 256,
         imitation_learning_rate: float = 3e-4,
         trainee_value_trains_extractor: bool = False,
         learning_rate: float | Schedule = 3e-4,
         n_steps: int = 2048,
-        batch_size: int = 64,
+        batch_size: int = 128,
         gamma: float = 0.99,
         gae_lambda: float = 0.95,
-        target_kl: float = 0.01,
+        target_kl: float = 0.015,
         n_critic_updates: int = 10,
         cg_max_steps: int = 15,
         cg_damping: float = 0.1,
