@@ -50,10 +50,6 @@ class A2DTRPO(A2DAlgorithm):
 
     :param policy: The policy model to use (``"MultiInputPolicy"``, i.e. :class:`A2DPolicy`)
     :param env: The environment to learn from (if registered in Gym, can be str); its observations must be a Dict
-    :param imitation_epochs: Passes over D per iteration in the projection step; one, where
-        :class:`~sb3_a2d.A2D` takes two: the trainee follows a trust-region step of the expert closely within one
-        pass, each observation stays in D for more than one iteration, and a pass over D of images is a large part
-        of an iteration's cost on a CPU
     :param imitation_batch_size: Minibatch size of the projection step; larger than :class:`~sb3_a2d.A2D`'s (SB3's
         PPO minibatch): the projection is a regression on D, and on a CPU a small minibatch costs much more per
         sample (the network's fixed cost per call, one optimizer step per minibatch), while the trainee, fitted to
@@ -125,7 +121,7 @@ class A2DTRPO(A2DAlgorithm):
         expert: str | ActorCriticPolicy | None = None,
         use_q: bool = False,
         imitation_buffer_size: int = 5000,
-        imitation_epochs: int = 1,
+        imitation_epochs: int = 2,
         imitation_batch_size: int = 256,
         imitation_learning_rate: float = 3e-4,
         trainee_value_trains_extractor: bool = False,
