@@ -9,18 +9,22 @@ Two pairs, in one run:
   same VecEnv shape (``--n-envs``), each with SB3's default ``CombinedExtractor`` for the image.
 
 PPO reads only the image (the trainee's view); A2D additionally runs its expert (an MLP on ``state``), the
-trainee's value function and the projection. ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
+trainee's value function and the projection. ``--passes`` also counts, per env step, the images each image network
+runs over at the defaults, forward only and forward with a backward pass (counted, not timed: they follow from
+the settings and explain the defaults' ratio). ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
 against the number of envs (with the entry's interactions per iteration) and the minibatch size, for picking
 settings on another machine. The load average is printed: compare numbers from one run on an idle machine.
 
     python benchmarks/throughput.py --steps 8192
     python benchmarks/throughput.py --steps 8192 --scale
+    python benchmarks/throughput.py --steps 8192 --passes
 """
 
 import argparse
 import os
 import subprocess
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +32,7 @@ import rl_zoo3
 import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.torch_layers import NatureCNN
 
 import a2d_envs  # noqa: F401
 from sb3_a2d import A2D
@@ -54,6 +59,37 @@ def zoo_model(method: str, **overrides: Any) -> Any:
     return rl_zoo3.ALGOS[resolved.algo](env=env, seed=0, device="cpu", verbose=0, **resolved.hyperparams)
 
 
+def image_passes(model: Any, iterations: int = 2) -> dict[tuple[str, bool], float]:
+    """Images per env step through each ``NatureCNN`` (the defaults' image network) of ``model`` over
+    ``iterations`` more iterations, keyed by the network ("expert", "trainee" or "policy") and whether a backward
+    pass follows (a forward with grad enabled: the updates' minibatches; the rollout's and the labels' run without).
+    Call it after :func:`steps_per_second`, so that A2D's imitation buffer is full, as in a long run."""
+    counts: Counter = Counter()
+    steps = iterations * model.n_steps * model.n_envs
+
+    def counter(network: str) -> Any:
+        def hook(module: th.nn.Module, inputs: tuple[th.Tensor, ...], output: th.Tensor) -> None:
+            counts[(network, th.is_grad_enabled())] += len(inputs[0])
+
+        return hook
+
+    handles = []
+    for name, module in model.policy.named_modules():
+        if isinstance(module, NatureCNN):
+            network = name.split(".")[0] if name.startswith(("expert.", "trainee.")) else "policy"
+            handles.append(module.register_forward_hook(counter(network)))
+    try:
+        model.learn(steps, reset_num_timesteps=False)
+    finally:
+        for handle in handles:
+            handle.remove()
+    return {key: count / steps for key, count in counts.items()}
+
+
+def passes_text(passes: dict[tuple[str, bool], float], network: str) -> str:
+    return f"{passes.get((network, False), 0.0):.1f} / {passes.get((network, True), 0.0):.1f}"
+
+
 def load_line() -> str:
     return "load average " + ", ".join(f"{value:.2f}" for value in os.getloadavg()) + f" on {os.cpu_count()} cores"
 
@@ -64,6 +100,7 @@ def main() -> None:
     parser.add_argument("--n-envs", type=int, default=8, help="envs of the defaults pair")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (the runner uses 1 per run)")
     parser.add_argument("--scale", action="store_true", help="also A2D (Image) against env count and minibatch")
+    parser.add_argument("--passes", action="store_true", help="also count the defaults' image-network passes")
     parser.add_argument("--write", type=Path, default=None, help="also write the printed lines to this file")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
@@ -91,6 +128,11 @@ def main() -> None:
     defaults = {"ppo": steps_per_second(ppo, args.steps), "a2d": steps_per_second(a2d, args.steps)}
     say(f"defaults ({args.n_envs} envs x {n_steps} steps): PPO {defaults['ppo']:7.1f}, A2D {defaults['a2d']:7.1f} "
           f"env-steps/s, ratio A2D / PPO = {defaults['a2d'] / defaults['ppo']:.2f}")  # fmt: skip
+    if args.passes:
+        ppo_passes, a2d_passes = image_passes(ppo), image_passes(a2d)
+        say("images per env step through each image network at the defaults, forward only / forward and backward: "
+            f"PPO {passes_text(ppo_passes, 'policy')}; A2D's expert {passes_text(a2d_passes, 'expert')}, "
+            f"trainee {passes_text(a2d_passes, 'trainee')}")  # fmt: skip
 
     if args.scale:
         entry = resolve("gridworld", "TigerDoor", "a2d_image")
