@@ -8,8 +8,9 @@ Two pairs, in one run:
 - at the constructor's defaults: ``A2D("MultiInputPolicy", env)`` against ``PPO("MultiInputPolicy", env)`` on the
   same VecEnv shape (``--n-envs``), each with SB3's default ``CombinedExtractor`` for the image.
 
-PPO reads only the image (the trainee's view); A2D additionally runs its expert (an MLP on ``state``), the
-trainee's value function and the projection. ``--passes`` also counts, per env step, the images each image network
+PPO reads only the image (the trainee's view); A2D additionally runs its expert (on ``state`` and, as it reads the
+trainee's keys by default, on the image through a network of its own), the trainee's value function and the
+projection. ``--passes`` also counts, per env step, the images each image network
 runs over at the defaults, forward only and forward with a backward pass (counted, not timed: they follow from
 the settings and explain the defaults' ratio). ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
 against the number of envs (with the entry's interactions per iteration) and the minibatch size, for picking
