@@ -5,8 +5,9 @@ The runs are the experiment runner's (``python -m sb3_a2d.experiments run --suit
 its zoo entry's settings), with an evaluation after every ``--eval-freq`` interactions of the paper's size (the
 stochastic policy over at most 2000 interactions). Training time leaves the evaluations out (the progress rows'
 ``train_wall_clock_s``); their time is printed apart. AIL's and Pre-Enc's time includes that of the RL (MDP) run
-their expert comes from, counted up to the point at which it is saved. The load average and core count are
-printed first and last: timings are comparable only on an otherwise idle machine.
+their expert comes from, counted up to the point at which it is saved; Pre-Enc's encoder pretraining (on data the
+expert collects after it is saved) is not timed, though its interactions are counted. The load average and core
+count are printed first and last: timings are comparable only on an otherwise idle machine.
 
     python benchmarks/time_to_solve.py --env TigerDoor FrozenLake --methods a2d_image --seeds 5 --workers 2 \\
         --out /tmp/time_to_solve
@@ -62,11 +63,12 @@ def main() -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     say(f"commit {commit or 'unknown'}, python {sys.version.split()[0]}")
     # The expert of AIL and Pre-Enc is saved at the suite's expert budget: the run budget must reach it
+    expert_budget = min(args.budget, 122_880)
     run_main(
         [
             "--suite", "gridworld", "--env", *args.env, "--methods", args.methods, "--seeds", str(args.seeds),
             "--budget", str(args.budget), "--eval-freq", str(args.eval_freq), "--workers", str(args.workers),
-            "--expert-budget", str(min(args.budget, 122_880)), "--out", str(args.out),
+            "--expert-budget", str(expert_budget), "--out", str(args.out),
         ]
     )  # fmt: skip
     say(f"\nfirst evaluation within {TOLERANCE} of the optimum, {args.seeds} seeds, budget {args.budget:,}")
@@ -81,7 +83,8 @@ def main() -> None:
                 folder = args.out / env / method / f"seed_{seed}"
                 rows = storage.progress_rows(folder / storage.PROGRESS_FILE)
                 offset = json.loads((folder / storage.RESULT_FILE).read_text())["offset"]
-                expert = expert_train_seconds(args.out, env, seed, offset) if offset else 0.0
+                # Pre-Enc's offset also counts its encoder's data, collected after the expert was saved
+                expert = expert_train_seconds(args.out, env, seed, min(offset, expert_budget)) if offset else 0.0
                 solved = first_solved(rows, target)
                 seconds.append(None if solved is None else expert + solved["train_wall_clock_s"])
                 interactions.append(None if solved is None else solved["interactions"])
