@@ -23,6 +23,7 @@ from pathlib import Path
 
 from sb3_a2d.experiments import storage
 from sb3_a2d.experiments.plots import TOLERANCE, optima
+from sb3_a2d.experiments.runner import RunSpec
 from sb3_a2d.experiments.runner import main as run_main
 
 
@@ -63,7 +64,7 @@ def main() -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     say(f"commit {commit or 'unknown'}, python {sys.version.split()[0]}")
     # The expert of AIL and Pre-Enc is saved at the suite's expert budget: the run budget must reach it
-    expert_budget = min(args.budget, 122_880)
+    expert_budget = min(args.budget, RunSpec.expert_budget)
     run_main(
         [
             "--suite", "gridworld", "--env", *args.env, "--methods", args.methods, "--seeds", str(args.seeds),
