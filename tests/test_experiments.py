@@ -123,6 +123,9 @@ def test_runner_trains_resumes_and_reports(tmp_path, capsys):
     assert "stale" not in table.split("| stale runs |")[1]  # none of these runs is stale
     seconds = sum(json.loads((folder / "result.json").read_text())["wall_clock_s"] for folder in runs.values())
     assert f"one process per run): 0: {seconds / 60:.1f} min (3 runs)." in table
+    provenance = json.loads((runs["rl_mdp"] / "result.json").read_text())["provenance"]
+    made = f"`{provenance['git_commit'][:7]}`" + (" with uncommitted changes" if provenance["git_dirty"] else "")
+    assert f"Made at: {made} (3 runs). Each run's" in table
 
     # A run in progress (no result.json yet) would cut its method's curves short: drawn only on request
     in_progress = storage.partial_folder(out / "TigerDoor" / "rl_mdp" / "seed_1")
@@ -310,8 +313,8 @@ def test_jsonable():
     }
 
 
-def _fake_run(out, env, method, seed, final, rows, overrides=()):
-    """A committed run whose recorded hyperparameters are today's."""
+def _fake_run(out, env, method, seed, final, rows, overrides=(), commit=None, dirty=False):
+    """A committed run whose recorded hyperparameters are today's, made at ``commit``."""
     folder = RunSpec(env, method, seed, 4096, str(out), overrides=tuple(overrides), suite="external").folder
     partial = storage.partial_folder(folder)
     partial.mkdir(parents=True)
@@ -325,7 +328,7 @@ def _fake_run(out, env, method, seed, final, rows, overrides=()):
         "wall_clock_s": 1.0,
         "spec": {"overrides": [list(pair) for pair in overrides]},
         **resolve("external", env, method, overrides).record(),
-        "provenance": {"git_commit": None},
+        "provenance": {"git_commit": commit, "git_dirty": dirty},
     }
     storage.commit_run(partial, folder, result)
     return folder
@@ -336,10 +339,16 @@ def test_external_report_table(tmp_path, monkeypatch):
     out = tmp_path / "results"
     env = "CartPole-HiddenVelocity"
     for seed, (a2d, ppo) in enumerate([(500.0, 100.0), (400.0, 200.0), (450.0, 150.0)]):
-        _fake_run(out, env, "a2d", seed, a2d, [(0, 20.0), (2048, 300.0), (4096, 420.0 + seed)])
-        _fake_run(out, env, "ppo_view", seed, ppo, [(0, 20.0), (2048, 60.0), (4096, ppo)])
+        _fake_run(out, env, "a2d", seed, a2d, [(0, 20.0), (2048, 300.0), (4096, 420.0 + seed)], commit="a" * 40)
+        commit, dirty = ("b" * 40, seed == 2) if seed else (None, False)
+        _fake_run(out, env, "ppo_view", seed, ppo, [(0, 20.0), (2048, 60.0), (4096, ppo)], commit=commit, dirty=dirty)
     main(["report", "--suite", "external", "--results", str(out), "--out", str(tmp_path / "report")])
     table = (tmp_path / "report" / "external.md").read_text()
+    # The header says which commits made the runs: most runs first, uncommitted changes and unrecorded ones apart
+    assert (
+        "Made at: `aaaaaaa` (3 runs), `bbbbbbb` (1 run), `bbbbbbb` with uncommitted changes (1 run), "
+        "no recorded commit (1 run). Each run's `result.json` records its commit, settings and versions." in table
+    )
     assert (tmp_path / "report" / f"external_{env}.png").is_file()
     # The best median final return is A2D's 450: the target is 405, which A2D's seeds 0-2 reach at 4096
     assert "interactions to 90 % of the best final return (405)" in table

@@ -16,7 +16,14 @@ import numpy as np
 import a2d_envs  # noqa: F401  (registers the ids)
 from sb3_a2d.experiments.families import GRIDWORLD
 from sb3_a2d.experiments.storage import read_runs as read_run_list
-from sb3_a2d.experiments.summaries import curves, first_reaching, format_interactions, median_first_reaching, quartiles
+from sb3_a2d.experiments.summaries import (
+    curves,
+    first_reaching,
+    format_interactions,
+    made_at,
+    median_first_reaching,
+    quartiles,
+)
 
 ENVS = {name: env.env_id for name, env in GRIDWORLD.envs.items()}
 METHODS = GRIDWORLD.methods
@@ -228,6 +235,8 @@ def write_report(runs: Runs, out: Path, command: str) -> list[Path]:
         f"Written by `{command}`. Final return: the stochastic trainee (the deployed "
         "policy) over the run's final evaluation episodes; the paper's evaluations are stochastic too. "
         "Interactions include those of the expert (and encoder data) for AIL and Pre-Enc.",
+        "",
+        made_at([run for method_runs in runs.values() for run in method_runs]),
         "",
         *(
             [

@@ -25,6 +25,7 @@ from sb3_a2d.experiments.summaries import (
     curves,
     first_reaching,
     format_interactions,
+    made_at,
     median_first_reaching,
     quartiles,
 )
@@ -302,6 +303,8 @@ def write_suite_report(
         "episodes. Curves and interactions: the evaluations during training"
         + ("; AIL's interactions include those of its RL (MDP) expert." if experts else ".")
         + (" Driving metrics: the deterministic policy unless marked." if family.final_evaluation == "driving" else ""),
+        "",
+        made_at(runs),
         "",
     ]
     stale = sum(bool(run.get("stale")) for run in runs)

@@ -1,10 +1,12 @@
 """Summaries over the seeds of one method, shared by the suites' reports: quartiles of a metric, the
-evaluation at which a run first reaches a target, the median of those over seeds, and the curves' bands.
+evaluation at which a run first reaches a target, the median of those over seeds, the curves' bands, and the
+commits the runs were made at.
 
 A run is a dict as :func:`sb3_a2d.experiments.storage.read_runs` returns it (``rows``: its evaluations).
 """
 
 import warnings
+from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
@@ -57,3 +59,28 @@ def curves(runs: list[dict[str, Any]], column: str) -> tuple[np.ndarray, np.ndar
         # Columns without a finite value (F(psi) before the first projection, or of a method without a trainee)
         warnings.simplefilter("ignore", RuntimeWarning)
         return x, *np.nanpercentile(values, [50, 25, 75], axis=0)  # type: ignore[return-value]
+
+
+def made_at(runs: Sequence[dict[str, Any]]) -> str:
+    """The commits that made the finished ``runs`` (their ``result.json``'s provenance), with how many runs each,
+    most runs first: a report that mixes runs of several commits says so in its header.
+
+    A commit recorded with uncommitted changes is marked; runs that record no provenance are counted as such.
+    """
+    commits: Counter = Counter()
+    for run in runs:
+        if run["result"] is None:
+            continue
+        provenance = run["result"].get("provenance") or {}
+        if not provenance.get("git_commit"):
+            commits["no recorded commit"] += 1
+            continue
+        name = f"`{provenance['git_commit'][:7]}`"
+        commits[name + (" with uncommitted changes" if provenance.get("git_dirty") else "")] += 1
+    if not commits:
+        return "Made at: no finished runs."
+    listed = ", ".join(
+        f"{name} ({count} run{'s' if count != 1 else ''})"
+        for name, count in sorted(commits.items(), key=lambda item: (-item[1], item[0]))
+    )
+    return f"Made at: {listed}. Each run's `result.json` records its commit, settings and versions."
