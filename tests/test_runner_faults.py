@@ -19,6 +19,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import pytest
+import torch
 
 from sb3_a2d.experiments import runner, storage
 from sb3_a2d.experiments.backends import InProcessBackend
@@ -268,6 +269,10 @@ def test_result_records_provenance_and_resolved_hyperparameters(finished_run):
     for name in ("python", "torch", "stable-baselines3", "sb3-contrib", "rl-zoo3", "gymnasium", "numpy", "sb3-a2d"):
         assert name in provenance["versions"]
     assert provenance["cpu_count"] == os.cpu_count()
+    # The processor and torch's kernels: the same seed gives the same numbers only on the same kernels
+    assert provenance["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    if Path("/proc/cpuinfo").is_file():
+        assert provenance["cpu"] and provenance["cpu"] in Path("/proc/cpuinfo").read_text()
     if shutil.which("git") and (REPO / ".git").exists():
         head = subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"], capture_output=True, text=True).stdout
         assert provenance["git_commit"] == head.strip() and isinstance(provenance["git_dirty"], bool)

@@ -71,13 +71,28 @@ def package_versions(extra: Sequence[str] = ()) -> dict[str, str | None]:
     return versions
 
 
+def cpu_model() -> str | None:
+    """The processor's model name (Linux's ``/proc/cpuinfo``; elsewhere what :func:`platform.processor` says, or
+    ``None``)."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or None
+
+
 def provenance(extra: Sequence[str] = ()) -> dict[str, Any]:
     """Everything a result records about the code and the machine that made it.
 
     :param extra: Further distributions whose versions to record (see :func:`package_versions`)
     :return: ``git_commit``, ``git_dirty``, ``package_version``, ``versions`` (see :func:`package_versions`),
-        ``cpu_count``, ``platform``
+        ``cpu_count``, ``cpu`` (:func:`cpu_model`), ``torch_cpu_capability`` (the instruction set of torch's CPU
+        kernels: the same code and seed give the same numbers only on the same kernels, so a rerun on another
+        processor may differ), ``platform``
     """
+    import torch
+
     from sb3_a2d import __version__
 
     return {
@@ -85,6 +100,8 @@ def provenance(extra: Sequence[str] = ()) -> dict[str, Any]:
         "package_version": __version__,
         "versions": package_versions(extra),
         "cpu_count": os.cpu_count(),
+        "cpu": cpu_model(),
+        "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
         "platform": platform.platform(),
     }
 
