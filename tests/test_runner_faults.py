@@ -394,6 +394,48 @@ def test_committed_results_are_todays(suite, root):
     assert check_stale(runs, FAMILIES[suite], allow_stale=False) == 0
 
 
+def _recorded_commits(value):
+    """The ``git_commit`` values anywhere in a JSON document (a provenance record, or rows that hold one)."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if key == "git_commit" and isinstance(item, str):
+                yield item
+            else:
+                yield from _recorded_commits(item)
+    elif isinstance(value, list):
+        for item in value:
+            yield from _recorded_commits(item)
+
+
+def _git(*args):
+    return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True)
+
+
+def test_committed_results_name_commits_of_this_history():
+    """Every commit that a committed result records is in this checkout's history, so its code can be checked out:
+    a result made on a branch that was later rebased, or never merged, names a commit that is gone."""
+    if shutil.which("git") is None or _git("rev-parse", "--git-dir").returncode:
+        pytest.skip("not a git checkout")
+    if _git("rev-parse", "--is-shallow-repository").stdout.strip() == "true":
+        pytest.skip("a shallow clone lacks the history")
+    recorded: dict[str, list[Path]] = {}
+    for path in sorted((REPO / "results").rglob("*.json*")):
+        documents = path.read_text().splitlines() if path.suffix == ".jsonl" else [path.read_text()]
+        for document in filter(str.strip, documents):
+            for commit in _recorded_commits(json.loads(document)):
+                recorded.setdefault(commit, []).append(path.relative_to(REPO))
+    assert len(recorded) >= 2
+    missing = {
+        commit: files
+        for commit, files in recorded.items()
+        if _git("merge-base", "--is-ancestor", commit, "HEAD").returncode
+    }
+    assert not missing, (
+        "results that record a commit outside this history (make them again from a commit of it): "
+        + "; ".join(f"{commit[:7]}: {len(files)} file(s), such as {files[0]}" for commit, files in missing.items())
+    )
+
+
 # ----- kills -----
 
 
