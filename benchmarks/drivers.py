@@ -9,11 +9,12 @@ Each driver (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver`` from `
 in training (present in about half of them). The env is made with the ``"state"`` key only: these drivers read
 nothing else and skipping the image changes nothing but the speed.
 
-In the scenario with a glimpse (``OccludedPedestrianGlimpse*``) two drivers that decide from the image drive as
+In the scenario with a glimpse (``OccludedPedestrianGlimpse*``) three drivers that decide from the image drive as
 well, with the ``"image"`` key added: ``ReactiveDriver``, which stops only while it sees the child (how a policy
-without memory reacts), and ``RememberingDriver``, which stops once it has seen the child until it has crossed.
-``RememberingDriver``'s return is one that a trainee with memory can reach there; the cautious driver's, which
-needs no memory, one that a trainee without memory can.
+without memory reacts), ``InertialDriver``, which does the same and holds a slow speed for a short stretch before
+the child's path (without memory, its own speed keeps the glimpse), and ``RememberingDriver``, which stops once it
+has seen the child until it has crossed. ``RememberingDriver``'s return is one that a trainee with memory can
+reach there; the cautious and inertial drivers', which need no memory, ones that a trainee without memory can.
 
 Reported per (env, driver): the mean episode return over all episodes and over the child / empty episodes, the
 share of child episodes that end in a child collision, the share of episodes that reach the end of the route, and
@@ -29,12 +30,19 @@ import gymnasium as gym
 import numpy as np
 
 import a2d_envs
-from a2d_envs.driving import CarelessDriver, CautiousDriver, PrivilegedDriver, ReactiveDriver, RememberingDriver
+from a2d_envs.driving import (
+    CarelessDriver,
+    CautiousDriver,
+    InertialDriver,
+    PrivilegedDriver,
+    ReactiveDriver,
+    RememberingDriver,
+)
 from sb3_a2d.experiments.provenance import provenance
 
 DRIVERS = (PrivilegedDriver, CautiousDriver, CarelessDriver)
 #: The drivers of the scenario with a glimpse: the image-reading ones as well
-GLIMPSE_DRIVERS = (*DRIVERS, ReactiveDriver, RememberingDriver)
+GLIMPSE_DRIVERS = (*DRIVERS, ReactiveDriver, InertialDriver, RememberingDriver)
 GLIMPSE_IDS = tuple(env_id for env_id, entry in a2d_envs.MEMORY_IDS.items() if entry.startswith("a2d_envs.driving:"))
 
 

@@ -40,10 +40,11 @@ speed, which a low-level controller tracks while keeping the lane.
 
 ``OccludedPedestrianGlimpseEnv`` and its discrete twin add a glimpse: the child peeks out from behind the truck
 for a moment, hides again, and runs out only later, when a driver that reacts to what it sees now can no longer
-stop; one that remembers the glimpse can.
+stop; one that remembers the glimpse can, and so can one whose own speed keeps it.
 
-Hand-coded drivers (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver``; ``ReactiveDriver`` and
-``RememberingDriver``, which look for the child in the image, the second with memory) have SB3's ``predict``.
+Hand-coded drivers (``PrivilegedDriver``, ``CautiousDriver``, ``CarelessDriver``; ``ReactiveDriver``,
+``InertialDriver`` and ``RememberingDriver``, which look for the child in the image, the last with memory) have
+SB3's ``predict``.
 """
 
 import math
@@ -808,12 +809,16 @@ class OccludedPedestrianGlimpseEnv(OccludedPedestrianEnv):
     view (up to an 18 m ``glimpse_distance``, the child's square is in view whenever it is in sight, for an ego in
     its lane), so the image shows the child exactly when it is in sight, until the ego has driven past it.
 
-    The image has no speedometer by default: with one, a feed-forward policy could keep the glimpse in its own
+    The image has no speedometer by default: with one, a feed-forward policy could read the glimpse off its own
     speed (brake while it sees the child, then go on braking whenever it is slow near the truck). Without it, a
     single frame shows where the ego is, not how fast it goes. In the discrete-action twin, whose controller also
     keeps the lane, a frame then holds only the ego's position along the road and where the child is, if in sight;
     with continuous actions the ego's lateral position and heading, which the frame shows, could still be used to
-    hold a bit.
+    hold a bit. The speed still keeps the glimpse for a policy that does not read it: one that brakes while it
+    sees the child and holds a slow speed for a short stretch before the child's path leaves that stretch slowly
+    only if it braked, and avoids the child without memory at little cost when there is none (``InertialDriver``).
+    So at the defaults a feed-forward policy can come close to the remembering driver's return: the scenario
+    shows whether a policy avoids the child, not that it needed memory to.
 
     :param glimpse_distance: the child steps out once the ego's front is this close to it (m, along the road)
     :param glimpse_duration: how long the child stands out in view (s)
@@ -931,16 +936,20 @@ class _HandCodedDriver:
         """Whether this driver slows down for the truck in this state."""
         raise NotImplementedError
 
+    @staticmethod
+    def _child_line(state: np.ndarray) -> float:
+        """How far (m, along the road) the place where the child crosses is ahead of the ego's centre."""
+        return float(state[STATE_INDEX["truck_dx"]] * POSITION_SCALE + (CHILD_START[0] - TRUCK_CENTRE[0]))
+
     def _child_behind(self, state: np.ndarray) -> bool:
         """Whether the ego's front has passed the place where the child crosses: a child, if any, has crossed
         before (that is what ``slow_speed`` guarantees), so the driver may speed up again."""
-        child_line = state[STATE_INDEX["truck_dx"]] * POSITION_SCALE + (CHILD_START[0] - TRUCK_CENTRE[0])
-        return child_line + CHILD_SIZE / 2 < EGO_LENGTH / 2
+        return self._child_line(state) + CHILD_SIZE / 2 < EGO_LENGTH / 2
 
     def _planned_speed(self, state: np.ndarray) -> float:
         if not self._must_slow(state) or self._child_behind(state):
             return self.speed_limit
-        child_line = state[STATE_INDEX["truck_dx"]] * POSITION_SCALE + (CHILD_START[0] - TRUCK_CENTRE[0])
+        child_line = self._child_line(state)
         to_slow_zone = child_line - EGO_LENGTH / 2 - self.trigger_distance - self.MARGIN
         if to_slow_zone <= 0.0:
             return self.slow_speed
@@ -1060,6 +1069,10 @@ class ReactiveDriver(_HandCodedDriver):
         # Lateral offset (m, + to the ego's right) of each image column's centre
         self._column_offsets = -VIEW_SIDE + (np.arange(self.image_size) + 0.5) * (2 * VIEW_SIDE / self.image_size)
 
+    def _speed_when_clear(self, state: np.ndarray) -> float:
+        """The speed (m/s) to drive at when the driver does not stop for the child."""
+        return self.speed_limit
+
     def _look(self, image: np.ndarray) -> tuple[bool, bool]:
         """Whether the child is in the image, and whether it is there and has crossed the ego's path.
 
@@ -1112,9 +1125,35 @@ class ReactiveDriver(_HandCodedDriver):
             memory[i, 0] |= visible
             memory[i, 1] |= crossed
             stop = bool(memory[i, 0] and not memory[i, 1])
-            actions.append(self._speed_action(row, 0.0 if stop else self.speed_limit))
+            actions.append(self._speed_action(row, 0.0 if stop else self._speed_when_clear(row)))
         batch = np.array(actions, dtype=np.int64 if self.target_speeds is not None else np.float32)
         return (batch if batched else batch[0]), ((memory,) if self.remembers else state)
+
+
+class InertialDriver(ReactiveDriver):
+    """A driver without memory whose own speed keeps the glimpse: it stops while it sees the child, as
+    ``ReactiveDriver`` does, and drives no faster than ``slow_speed`` (see ``CautiousDriver``) while its front is
+    in a short stretch around the child's trigger distance.
+
+    It keeps nothing from one step to the next and reads no speed to decide, yet in ``OccludedPedestrianGlimpseEnv``
+    it avoids the child. The car cannot change its speed at once: an ego that stopped for the glimpse enters the
+    stretch slowly, leaves it no faster than ``slow_speed`` and can stop when the child runs out, while one that saw
+    nothing enters at the speed limit and has slowed only a little by the time it leaves. A policy that reads one
+    frame can do the same, so this driver's score is one a trainee without memory can reach, and where it is close
+    to ``RememberingDriver``'s the scenario does not tell a memory from a single frame. In the discrete env its
+    decisions read only what the frame shows (the child, and where the truck is); with continuous actions its
+    controller also reads the ego's speed, as ``ReactiveDriver``'s does.
+
+    :param env: as for ``ReactiveDriver``; the discrete env must also offer a target speed in (0, ``slow_speed``]
+    """
+
+    slows_down = True  # it needs slow_speed (and, in the discrete env, a target speed at or below it)
+    #: The stretch, in metres from the ego's front to the child's line, relative to the trigger distance
+    STRETCH = (-4.0, 2.0)
+
+    def _speed_when_clear(self, state: np.ndarray) -> float:
+        ahead = self._child_line(state) - EGO_LENGTH / 2 - self.trigger_distance
+        return self.slow_speed if self.STRETCH[0] <= ahead <= self.STRETCH[1] else self.speed_limit
 
 
 class RememberingDriver(ReactiveDriver):

@@ -637,6 +637,36 @@ def test_memory_avoids_the_child_and_reaction_does_not(env_id):
 
 @needs_highway_env
 @pytest.mark.parametrize("env_id", GLIMPSE_IDS)
+def test_a_driver_without_memory_keeps_the_glimpse_in_its_speed(env_id):
+    """``InertialDriver`` remembers nothing, yet avoids the child: stopping for the glimpse leaves the ego slow
+    through the stretch where it holds ``slow_speed``. The same stretch without the stop hits the child, and an ego
+    that saw nothing keeps close to the speed limit through it."""
+    from a2d_envs.driving import InertialDriver, RememberingDriver
+
+    class StretchOnly(InertialDriver):
+        def _look(self, image):
+            return False, False  # never sees the child: only the stretch's slow speed is left
+
+    env = make_glimpse(env_id)
+    episodes = 24
+    inertial = [run_glimpse_episode(env, InertialDriver(env), seed, child=True) for seed in range(episodes)]
+    assert not any(r["collision"] for r in inertial) and all(r["is_success"] for r in inertial)
+    # Braking for the glimpse, with the stretch's slow speed after it, leaves the ego at under half the speed limit
+    # when the child runs out: slow enough to stop
+    assert all(r["speed"][np.argmax(r["running"])] < 0.5 * env.unwrapped.speed_limit for r in inertial)
+    stretch_only = [run_glimpse_episode(env, StretchOnly(env), seed, child=True) for seed in range(episodes)]
+    assert np.mean([r["child_collision"] for r in stretch_only]) >= 0.9
+    for seed in range(3):
+        empty = run_glimpse_episode(env, InertialDriver(env), seed, child=False)
+        remembering = run_glimpse_episode(env, RememberingDriver(env), seed, child=False)
+        assert empty["is_success"] and empty["speed"].min() > 0.6 * env.unwrapped.speed_limit
+        assert empty["episode_return"] >= remembering["episode_return"] - 1.0
+    with pytest.raises(ValueError, match="target_speeds"):
+        InertialDriver(make_glimpse(GLIMPSE_DISCRETE_ID, target_speeds=(0.0, 10.0)))
+
+
+@needs_highway_env
+@pytest.mark.parametrize("env_id", GLIMPSE_IDS)
 def test_the_paper_drivers_in_the_glimpse_scenario(env_id):
     """The privileged and cautious drivers come within the trigger distance only once the child has hidden again,
     so it starts to run where it would in the base scenario, and their slow speed still avoids it; the careless

@@ -346,14 +346,20 @@ MEMORY_DRIVING = Family(
     name="memory_driving",
     envs={
         # The optimum with memory is not known: the driver that remembers the glimpse is the target, beside the
-        # drivers without memory (one that slows near the truck in every episode, one that reacts to what it sees
-        # now). 5 is 5 % of the returns' span from a collision at the start (minus the collision penalty) to the
-        # route driven at the speed limit (50)
+        # drivers without memory (one whose own speed keeps the glimpse, one that slows near the truck in every
+        # episode, one that reacts to what it sees now). 5 is 5 % of the returns' span from a collision at the
+        # start (minus the collision penalty) to the route driven at the speed limit (50)
         "OccludedPedestrianGlimpseDiscrete": EnvConfig(
             "a2d_envs/OccludedPedestrianGlimpseDiscrete-v0",
             key_map={"view": "image"},
             requires=_HIGHWAY,
-            reference_drivers=("RememberingDriver", "CautiousDriver", "ReactiveDriver", "PrivilegedDriver"),
+            reference_drivers=(
+                "RememberingDriver",
+                "InertialDriver",
+                "CautiousDriver",
+                "ReactiveDriver",
+                "PrivilegedDriver",
+            ),
             target_tolerance=5.0,
         ),
     },
