@@ -25,11 +25,12 @@ The trainee can therefore never tell a child episode from an empty one before th
 truck; the expert knows from the first step.
 
 Reward per step: ``exp(-((speed - speed_limit) / (0.4 * speed_limit))**2) * max(0, 1 - (y / 2 m)**2)``, in
-[0, 1], which is highest at the speed limit in the middle of the lane and, per metre driven, still rises up to
-about 0.9 of the speed limit (so slowing down always costs reward); minus ``collision_penalty`` on a collision
-(with the child or the truck) and ``offroad_penalty`` on leaving the paved road. The episode ends (terminated)
-on a collision, on leaving the road or at the end of the route, and is truncated after ``max_steps`` (90, the
-paper's limit) steps of 0.2 s.
+[0, 1], which is highest at the speed limit in the middle of the lane. Per metre driven it is highest a little
+below the speed limit (at about 0.91 of it, where ``s * (1 - s) = 0.08`` for ``s = speed / speed_limit``): a
+route driven just under the speed limit earns slightly more than one at it, and slowing down further costs
+reward. Minus ``collision_penalty`` on a collision (with the child or the truck) and ``offroad_penalty`` on
+leaving the paved road. The episode ends (terminated) on a collision, on leaving the road or at the end of the
+route, and is truncated after ``max_steps`` (90, the paper's limit) steps of 0.2 s.
 
 ``info`` holds ``collision``, ``child_collision``, ``offroad``, ``child_present``, ``waypoint_fraction``
 (waypoints passed in the ego's lane / 10) and ``is_success`` (the end of the route reached).
