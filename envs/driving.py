@@ -1132,17 +1132,17 @@ class ReactiveDriver(_HandCodedDriver):
 
 
 class InertialDriver(ReactiveDriver):
-    """A driver without memory whose own speed keeps the glimpse: it stops while it sees the child, as
-    ``ReactiveDriver`` does, and drives no faster than ``slow_speed`` (see ``CautiousDriver``) while its front is
-    in a short stretch around the child's trigger distance.
+    """A driver without memory whose own speed keeps the glimpse: it brakes to a stop while it sees the child, as
+    ``ReactiveDriver`` does, and drives towards ``slow_speed`` (see ``CautiousDriver``) while its front is in a
+    short stretch around the child's trigger distance.
 
     It keeps nothing from one step to the next and reads no speed to decide, yet in ``OccludedPedestrianGlimpseEnv``
-    it avoids the child. The car cannot change its speed at once: an ego that stopped for the glimpse enters the
-    stretch slowly, leaves it no faster than ``slow_speed`` and can stop when the child runs out, while one that saw
-    nothing enters at the speed limit and has slowed only a little by the time it leaves. A policy that reads one
-    frame can do the same, so this driver's score is one a trainee without memory can reach, and where it is close
-    to ``RememberingDriver``'s the scenario does not tell a memory from a single frame. In the discrete env its
-    decisions read only what the frame shows (the child, and where the truck is); with continuous actions its
+    it avoids the child. The car cannot change its speed at once: an ego that braked during the glimpse enters the
+    stretch slowly and leaves it slower still, slow enough to stop when the child runs out, while one that saw
+    nothing enters it at the speed limit and has lost only part of its speed by the time it leaves. A policy that
+    reads one frame can do the same, so this driver's score is one a trainee without memory can reach, and where it
+    is close to ``RememberingDriver``'s the scenario does not tell a memory from a single frame. In the discrete env
+    its decisions read only what the frame shows (the child, and where the truck is); with continuous actions its
     controller also reads the ego's speed, as ``ReactiveDriver``'s does.
 
     :param env: as for ``ReactiveDriver``; the discrete env must also offer a target speed in (0, ``slow_speed``]
