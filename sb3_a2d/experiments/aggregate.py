@@ -72,15 +72,14 @@ def aggregate(
 
     reps = BOOTSTRAP_REPS if reps is None else reps
     matrices = {method: rectangular(per_env) for method, per_env in scores.items()}
-    # rliable's bootstraps draw their resamples from NumPy's global generator (its random_state only seeds arch's
-    # own, unused there), so that generator is seeded before each
+    # rliable's bootstraps draw their resamples from NumPy's global generator, so that generator is seeded before
+    # each. Its random_state argument only seeds arch's own generator, unused there, and arch deprecates it
     np.random.seed(seed)
     iqm, iqm_ci = library.get_interval_estimates(
         matrices,
         lambda matrix: np.array([metrics.aggregate_iqm(matrix)]),
         reps=reps,
         confidence_interval_size=CONFIDENCE,
-        random_state=np.random.RandomState(seed),
     )
     np.random.seed(seed)
     profiles, profile_cis = library.create_performance_profile(
