@@ -98,6 +98,10 @@ class Family:
     :param final_evaluation: ``"returns"`` (episode returns) or ``"driving"`` (the driving scenario's metrics on
         seeded episodes as well)
     :param report_metric: ``result.json`` key the report ranks methods by
+    :param normalisation: How the report's aggregate normalises an env's returns: ``"return_range"`` (0 its
+        lowest possible return, 1 its highest: :attr:`EnvConfig.return_range`) or ``"random_oracle"`` (0 the
+        uniformly random policy's mean return, as ``benchmarks/random_returns.py`` measures it, 1 the median final
+        return of the privileged oracle, the suite's ``rl_mdp`` runs): for envs whose best return is not known
     """
 
     name: str
@@ -113,6 +117,7 @@ class Family:
     expert_budget: int | None
     final_evaluation: str = "returns"
     report_metric: str = "final_trainee_return"
+    normalisation: str = "return_range"
 
     def env_eval_episodes(self, env: str) -> int:
         """Episodes of an evaluation during training on ``env``: the env's own number, else the family's."""
@@ -173,6 +178,9 @@ _GRIDWORLD_METHODS: dict[str, Method] = {
     "a2d_compact_q": Method(
         "A2D (Compact, Q)", "a2d_trpo", ("state", "compact"), {"trainee_keys": ["compact"], "use_q": True}
     ),
+    # The newest peer: Tiger Door is GPO's own didactic task
+    "gpo_image": Method("GPO (Image)", "gpo", ("state", "image"), {"trainee_keys": ["image"]}),
+    "gpo_compact": Method("GPO (Compact)", "gpo", ("state", "compact"), {"trainee_keys": ["compact"]}),
 }
 
 #: The lowest and highest return of one gridworld episode. Every step costs 2 and an episode lasts at most 100
@@ -401,8 +409,110 @@ MEMORY_DRIVING = Family(
     final_evaluation="driving",
 )
 
+# ----- control: MuJoCo locomotion with the velocities hidden, and noisy positions -----
+
+_MUJOCO = ("mujoco",)
+_VIEW_TRAINEE = {"expert_keys": ["state"], "trainee_keys": ["view"]}
+# The feed-forward methods' entries give them the last 4 frames of the view (positions, from which velocities can
+# be estimated); the recurrent ones read one frame into their LSTM. Every entry of an env has one budget and one
+# rollout shape, with VecNormalize (observations and rewards), as locomotion is usually run
+_CONTROL_METHODS: dict[str, Method] = {
+    "a2d": Method("A2D (4 frames)", "a2d", ("state", "view"), _VIEW_TRAINEE),
+    "recurrent_a2d": Method("A2D (LSTM)", "recurrent_a2d", ("state", "view"), _VIEW_TRAINEE),
+    "gpo": Method("GPO (4 frames)", "gpo", ("state", "view"), _VIEW_TRAINEE),
+    "ppo_view": Method("PPO (view, 4 frames)", "ppo", ("view",)),
+    "recurrent_ppo": Method("RecurrentPPO (view)", "ppo_lstm", ("view",)),
+    "rl_asym": Method(
+        "RL (Asym, 4 frames)", "asym_ppo", ("state", "view"), {"actor_keys": ["view"], "critic_keys": ["state"]}
+    ),
+    "ail": Method(
+        "AIL (4 frames)", "a2d", ("state", "view"), {**_VIEW_TRAINEE, "train_expert": False}, expert="rl_mdp"
+    ),
+    "rl_mdp": Method("RL (MDP, oracle)", "ppo", ("state",), sees_state=True),
+}
+
+
+def _control_envs() -> dict[str, EnvConfig]:
+    names = {}
+    for task in ("Hopper", "HalfCheetah", "Ant"):
+        for suffix in ("", "-Noise0.1"):
+            names[f"{task}P{suffix}"] = EnvConfig(f"a2d_envs/{task}P{suffix}-v0", requires=_MUJOCO)
+    return names
+
+
+CONTROL = Family(
+    name="control",
+    envs=_control_envs(),
+    methods=_CONTROL_METHODS,
+    groups={
+        "all": tuple(_CONTROL_METHODS),
+        # What a user would run instead of A2D, and the oracle: none depends on A2D's settings
+        "baselines": ("ppo_view", "recurrent_ppo", "rl_asym", "rl_mdp"),
+        "feed_forward": ("a2d", "gpo", "ppo_view", "rl_asym", "ail", "rl_mdp"),
+        "recurrent": ("recurrent_a2d", "recurrent_ppo"),
+    },
+    default_methods="all",
+    # Episodes last up to 1000 steps: few evaluation episodes, rarely, and whole episodes from every env
+    eval_freq=51_200,
+    eval_interactions=None,
+    eval_episodes=10,
+    final_eval_episodes=50,
+    balanced_eval=True,
+    expert_budget=None,
+    normalisation="random_oracle",
+)
+
+# ----- popgym: POPGym's memory tasks, the hidden state privileged -----
+
+_POPGYM = ("popgym",)
+_POPGYM_METHODS: dict[str, Method] = {
+    "recurrent_a2d": Method("A2D (LSTM)", "recurrent_a2d", ("state", "view"), _VIEW_TRAINEE),
+    "a2d": Method("A2D (feed-forward)", "a2d", ("state", "view"), _VIEW_TRAINEE),
+    "gpo": Method("GPO (feed-forward)", "gpo", ("state", "view"), _VIEW_TRAINEE),
+    "ppo_view": Method("PPO (view)", "ppo", ("view",)),
+    "recurrent_ppo": Method("RecurrentPPO (view)", "ppo_lstm", ("view",)),
+    "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "view"), {"actor_keys": ["view"], "critic_keys": ["state"]}),
+    "recurrent_ail": Method(
+        "AIL (LSTM)", "recurrent_a2d", ("state", "view"), {**_VIEW_TRAINEE, "train_expert": False}, expert="rl_mdp"
+    ),
+    "rl_mdp": Method("RL (MDP, oracle)", "ppo", ("state",), sees_state=True),
+}
+
+#: The POPGym tasks of the suite (``a2d_envs.popgym_tasks.POPGYM_TASKS``, Easy)
+POPGYM_SUITE_TASKS = (
+    "RepeatPreviousEasy",
+    "CountRecallEasy",
+    "AutoencodeEasy",
+    "ConcentrationEasy",
+    "MineSweeperEasy",
+    "BattleshipEasy",
+    "PositionOnlyCartPoleEasy",
+    "NoisyPositionOnlyPendulumEasy",
+)
+
+POPGYM = Family(
+    name="popgym",
+    envs={task: EnvConfig(f"a2d_envs/PopGym-{task}-v0", requires=_POPGYM) for task in POPGYM_SUITE_TASKS},
+    methods=_POPGYM_METHODS,
+    groups={
+        "all": tuple(_POPGYM_METHODS),
+        "baselines": ("ppo_view", "recurrent_ppo", "rl_asym", "rl_mdp"),
+        "recurrent": ("recurrent_a2d", "recurrent_ppo", "recurrent_ail"),
+    },
+    default_methods="all",
+    eval_freq=20_480,
+    eval_interactions=None,
+    eval_episodes=64,
+    final_eval_episodes=200,
+    balanced_eval=True,
+    expert_budget=None,
+    normalisation="random_oracle",
+)
+
 #: ``--suite`` -> family
-FAMILIES: dict[str, Family] = {family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL, MEMORY, MEMORY_DRIVING)}
+FAMILIES: dict[str, Family] = {
+    family.name: family for family in (GRIDWORLD, DRIVING, EXTERNAL, MEMORY, MEMORY_DRIVING, CONTROL, POPGYM)
+}
 
 
 def possible_returns(env: str, suite: str | None = None) -> tuple[float, float] | None:

@@ -87,8 +87,11 @@ def resolve(suite: str, env: str, method: str, overrides: Sequence[tuple[str, An
     spec = family.methods[method]
     keys, method_hyperparams = family.method_settings(method, env)
     hyperparams = {**method_hyperparams, **dict(overrides)}
+    env_id = family.envs[env].env_id
+    # The method's keys replace the entry's; the entry's other env arguments (e.g. a view's frame count) are kept
+    entry_env_kwargs = load_zoo_config(spec.algo, env_id, hyperparams=hyperparams).env_kwargs
     config = load_zoo_config(
-        spec.algo, family.envs[env].env_id, hyperparams=hyperparams, env_kwargs={"observation_keys": list(keys)}
+        spec.algo, env_id, hyperparams=hyperparams, env_kwargs={**entry_env_kwargs, "observation_keys": list(keys)}
     )
     return Resolved(spec.algo, config, dict(config.hyperparams))
 
