@@ -98,3 +98,67 @@ a2d_envs/TigerDoorMemory-v0:
 a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   <<: *driving
   n_timesteps: !!float 2e5
+
+# The control suite (MuJoCo; `pip install -e ".[mujoco]"`): the expert reads the privileged `state` (the task's
+# clean observation, velocities included), the trainee the `view` (joint positions, noisy on the Noise ids) over
+# its last 4 frames, from which a feed-forward policy can estimate velocities. VecNormalize and 8 envs x 256
+# steps, as locomotion is usually run; the budget is the suite's, the same for every method of an env.
+a2d_envs/HopperP-v0: &control
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+    n_stack: 4
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_timesteps: !!float 1e6
+  normalize: true
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/HopperP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/AntP-v0:
+  <<: *control
+
+a2d_envs/AntP-Noise0.1-v0:
+  <<: *control
+
+# The popgym suite (POPGym; `pip install -e ".[popgym]"`): the expert reads the task's hidden `state`, the
+# trainee its `view` (one observation: a feed-forward trainee has no memory, recurrent_a2d.yml's has).
+a2d_envs/PopGym-RepeatPreviousEasy-v0: &popgym
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_timesteps: !!float 3e5
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/PopGym-CountRecallEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-AutoencodeEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-ConcentrationEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-MineSweeperEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-BattleshipEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-PositionOnlyCartPoleEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-NoisyPositionOnlyPendulumEasy-v0:
+  <<: *popgym

@@ -116,3 +116,64 @@ a2d_envs/TigerDoorMemory-v0:
 a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   <<: *driving
   n_timesteps: !!float 2e5
+
+# The control suite (MuJoCo), as a2d.yml's entries: the guider reads the `state` and the learner's 4-frame `view`
+# (the constructor's default), the learner the view.
+a2d_envs/HopperP-v0: &control
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+    n_stack: 4
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_timesteps: !!float 1e6
+  normalize: true
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/HopperP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/AntP-v0:
+  <<: *control
+
+a2d_envs/AntP-Noise0.1-v0:
+  <<: *control
+
+# The popgym suite (POPGym), as a2d.yml's entries: a feed-forward learner on one observation.
+a2d_envs/PopGym-RepeatPreviousEasy-v0: &popgym
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_timesteps: !!float 3e5
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/PopGym-CountRecallEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-AutoencodeEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-ConcentrationEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-MineSweeperEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-BattleshipEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-PositionOnlyCartPoleEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-NoisyPositionOnlyPendulumEasy-v0:
+  <<: *popgym

@@ -106,3 +106,61 @@ a2d_envs/CartPole-HiddenVelocity-v0:
 a2d_envs/Pendulum-HiddenVelocity-v0:
   <<: *external
   n_timesteps: !!float 2e5
+
+# The control suite (MuJoCo): SB3's PPO defaults with a2d.yml's rollout shape, VecNormalize and budget, on the
+# 4-frame `view` alone (PPO on the view) or, with --env-kwargs observation_keys:"['state']", on the clean state
+# (RL (MDP), the privileged oracle).
+a2d_envs/HopperP-v0: &control
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [view]
+    n_stack: 4
+  n_timesteps: !!float 1e6
+  normalize: true
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/HopperP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/AntP-v0:
+  <<: *control
+
+a2d_envs/AntP-Noise0.1-v0:
+  <<: *control
+
+# The popgym suite (POPGym): SB3's PPO defaults on one observation (PPO on the view), or the hidden state (RL (MDP)).
+a2d_envs/PopGym-RepeatPreviousEasy-v0: &popgym
+  policy: MultiInputPolicy
+  env_kwargs:
+    observation_keys: [view]
+  n_timesteps: !!float 3e5
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/PopGym-CountRecallEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-AutoencodeEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-ConcentrationEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-MineSweeperEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-BattleshipEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-PositionOnlyCartPoleEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-NoisyPositionOnlyPendulumEasy-v0:
+  <<: *popgym

@@ -36,3 +36,59 @@ a2d_envs/MiniGrid-MemoryS7-View3-v0:
     observation_keys: [view]
   n_envs: 8
   n_steps: 256
+
+# The control suite (MuJoCo): RecurrentPPO's defaults on one frame of the view, with the suite's rollout shape,
+# VecNormalize and budget.
+a2d_envs/HopperP-v0: &control
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [view]
+  n_timesteps: !!float 1e6
+  normalize: true
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/HopperP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/AntP-v0:
+  <<: *control
+
+a2d_envs/AntP-Noise0.1-v0:
+  <<: *control
+
+# The popgym suite (POPGym): RecurrentPPO's defaults on the view, with the suite's rollout shape and budget.
+a2d_envs/PopGym-RepeatPreviousEasy-v0: &popgym
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [view]
+  n_timesteps: !!float 3e5
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/PopGym-CountRecallEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-AutoencodeEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-ConcentrationEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-MineSweeperEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-BattleshipEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-PositionOnlyCartPoleEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-NoisyPositionOnlyPendulumEasy-v0:
+  <<: *popgym

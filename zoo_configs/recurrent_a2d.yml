@@ -73,3 +73,63 @@ a2d_envs/MiniGrid-MemoryS7-View3-v0:
   n_envs: 8
   n_steps: 256
   imitation_epochs: 8
+
+# The control suite (MuJoCo), as a2d.yml's entries but for the view: one frame of positions, which the LSTM
+# integrates over time. The LSTM's size is sb3-contrib's default.
+a2d_envs/HopperP-v0: &control
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_timesteps: !!float 1e6
+  normalize: true
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/HopperP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-v0:
+  <<: *control
+
+a2d_envs/HalfCheetahP-Noise0.1-v0:
+  <<: *control
+
+a2d_envs/AntP-v0:
+  <<: *control
+
+a2d_envs/AntP-Noise0.1-v0:
+  <<: *control
+
+# The popgym suite (POPGym), as a2d.yml's entries, the trainee's LSTM at sb3-contrib's default size.
+a2d_envs/PopGym-RepeatPreviousEasy-v0: &popgym
+  policy: MultiInputLstmPolicy
+  env_kwargs:
+    observation_keys: [state, view]
+  expert_keys: [state]
+  trainee_keys: [view]
+  n_timesteps: !!float 3e5
+  n_envs: 8
+  n_steps: 256
+
+a2d_envs/PopGym-CountRecallEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-AutoencodeEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-ConcentrationEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-MineSweeperEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-BattleshipEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-PositionOnlyCartPoleEasy-v0:
+  <<: *popgym
+
+a2d_envs/PopGym-NoisyPositionOnlyPendulumEasy-v0:
+  <<: *popgym

@@ -102,6 +102,8 @@ class Family:
         lowest possible return, 1 its highest: :attr:`EnvConfig.return_range`) or ``"random_oracle"`` (0 the
         uniformly random policy's mean return, as ``benchmarks/random_returns.py`` measures it, 1 the median final
         return of the privileged oracle, the suite's ``rl_mdp`` runs): for envs whose best return is not known
+    :param recommended: The A2D method the docs recommend for the suite's kind of task, which its report compares
+        with the best baseline on the view
     """
 
     name: str
@@ -118,6 +120,7 @@ class Family:
     final_evaluation: str = "returns"
     report_metric: str = "final_trainee_return"
     normalisation: str = "return_range"
+    recommended: str = "a2d"
 
     def env_eval_episodes(self, env: str) -> int:
         """Episodes of an evaluation during training on ``env``: the env's own number, else the family's."""
@@ -370,6 +373,7 @@ MEMORY = Family(
     balanced_eval=False,
     # AIL imitates the expert RL (MDP) ends with
     expert_budget=None,
+    recommended="recurrent_a2d",
 )
 
 # The memory suite's methods on the driving scenario in which the child is seen for a moment and hidden again
@@ -407,6 +411,7 @@ MEMORY_DRIVING = Family(
     balanced_eval=DRIVING.balanced_eval,
     expert_budget=None,
     final_evaluation="driving",
+    recommended="recurrent_a2d",
 )
 
 # ----- control: MuJoCo locomotion with the velocities hidden, and noisy positions -----
@@ -507,6 +512,7 @@ POPGYM = Family(
     balanced_eval=True,
     expert_budget=None,
     normalisation="random_oracle",
+    recommended="recurrent_a2d",
 )
 
 #: ``--suite`` -> family

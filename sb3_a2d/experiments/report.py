@@ -41,6 +41,13 @@ LISTED_STALE = 20
 TARGET_SHARE = 0.9
 #: Where ``benchmarks/drivers.py`` writes the hand-coded drivers' scores (the report's ``--drivers`` default)
 DRIVERS_FILE = Path("results") / "benchmarks" / "drivers.json"
+#: Where ``benchmarks/random_returns.py`` writes the random policy's returns (the report's ``--random-returns``
+#: default), which the suites with ``normalisation="random_oracle"`` score 0
+RANDOM_RETURNS_FILE = Path("results") / "benchmarks" / "random_returns.json"
+#: The method whose median final return scores 1 under ``normalisation="random_oracle"``
+ORACLE = "rl_mdp"
+#: The methods a user would run instead of A2D on the view alone: A2D's targets compare it with the best of them
+VIEW_BASELINES = ("ppo_view", "recurrent_ppo")
 
 
 def method_of(folder: str) -> str:
@@ -163,17 +170,60 @@ def _stale_cell(runs: list[dict[str, Any]]) -> str:
     return f"{count}/{len(runs)}" if count else "—"
 
 
-def external_table(family: Family, env: str, groups: dict[str, list[dict[str, Any]]]) -> list[str]:
-    """The Markdown table of one external config: final return per method, interactions to 90 % of the best
-    final return of any method, and A2D minus PPO on the view as a fraction of the env's return range."""
-    low, high = family.envs[env].return_range or (float("nan"), float("nan"))
+def env_scale(
+    family: Family, env: str, groups: dict[str, list[dict[str, Any]]], random_returns: dict[str, float]
+) -> tuple[float, float] | None:
+    """The returns that score 0 and 1 on ``env`` (``family.normalisation``): its return range, or the random
+    policy's mean return and the oracle's median final return; ``None`` where one of them is not known."""
+    if family.normalisation == "return_range":
+        return family.envs[env].return_range
+    oracle = [
+        run["result"][family.report_metric]
+        for folder, runs in groups.items()
+        if method_of(folder) == ORACLE and "@" not in folder
+        for run in runs
+        if run["result"] is not None
+    ]
+    if env not in random_returns or not oracle:
+        return None
+    low, high = random_returns[env], float(np.median(oracle))
+    return (low, high) if high > low else None
+
+
+def _scale_words(family: Family, scale: tuple[float, float] | None) -> str:
+    if family.normalisation == "return_range":
+        return f"returns in [{scale[0]:g}, {scale[1]:g}]" if scale else "return range not known"
+    if scale is None:
+        return "not normalised: the random policy's return or the oracle's runs are missing"
+    return f"normalised from the random policy's {scale[0]:.3g} to the oracle's median {scale[1]:.3g}"
+
+
+def _median_wall_clock(runs: Sequence[dict[str, Any]]) -> float | None:
+    seconds = [run["result"]["wall_clock_s"] for run in runs if run["result"] and "wall_clock_s" in run["result"]]
+    return float(np.median(seconds)) if seconds else None
+
+
+def external_table(
+    family: Family, env: str, groups: dict[str, list[dict[str, Any]]], scale: tuple[float, float] | None = None
+) -> list[str]:
+    """The Markdown table of one env of a suite scored by returns: final return per method, interactions and
+    training wall-clock to 90 % of the best final return of any method, and A2D minus the best baseline on the
+    view (PPO, or RecurrentPPO where the suite has it) as a fraction of the env's scale.
+
+    :param scale: The returns scored 0 and 1 (:func:`env_scale`); default: the env's return range
+    """
+    if scale is None and family.normalisation == "return_range":
+        scale = family.envs[env].return_range
+    low, high = scale or (float("nan"), float("nan"))
     finals = {
         folder: [run["result"][family.report_metric] for run in runs if run["result"] is not None]
         for folder, runs in groups.items()
     }
     medians = {folder: float(np.median(values)) for folder, values in finals.items() if values}
     best = max(medians.values()) if medians else float("nan")
-    target = low + TARGET_SHARE * (best - low)
+    # Without a scale, 90 % of the way from the worst median to the best
+    floor = low if scale else min(medians.values(), default=float("nan"))
+    target = floor + TARGET_SHARE * (best - floor)
     config = family.envs[env]
     references = config.reference_returns
     reference_line = []
@@ -183,21 +233,30 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
     # The env's own target (e.g. the optimum with memory), if it has one
     goal_name, goal = next(iter(references.items())) if references else ("", float("nan"))
     goal_column = f" | final return ≥ {goal_name} − {config.target_tolerance:g}" if references else ""
+    wall_clock = family.normalisation != "return_range"
+    wall_clock_columns = " | training wall-clock to it, median (s) | wall-clock, median (s)" if wall_clock else ""
     lines = [
-        f"## {env} (`{config.env_id}`, returns in [{low:g}, {high:g}])",
+        f"## {env} (`{config.env_id}`, {_scale_words(family, scale)})",
         "",
         *reference_line,
         "| method | seeds | final return, median [25 %, 75 %] | per seed "
         f"| interactions to {TARGET_SHARE * 100:.0f} % of the best final return ({target:.3g}), median (a seed that "
-        "never reaches it counts as later than all) "
+        f"never reaches it counts as later than all){wall_clock_columns} "
         f"| seeds reaching it{goal_column} | stale runs |",
-        "|---|---|---|---|---|---|" + ("---|" if references else "") + "---|",
+        "|---|---|---|---|---|---|" + ("---|" if references else "") + ("---|---|" if wall_clock else "") + "---|",
     ]
     to_target: dict[str, float | None] = {}
     for folder, runs in sorted(groups.items(), key=lambda item: list(family.methods).index(method_of(item[0]))):
         finished = [run for run in runs if run["result"] is not None]
         reached = [first_reaching(run, target) for run in finished]
         to_target[folder] = median_first_reaching(reached)
+        wall_clock_cells = ""
+        if wall_clock:
+            seconds = median_first_reaching(
+                [first_reaching(run, target, value="train_wall_clock_s") for run in finished]
+            )
+            total = _median_wall_clock(finished)
+            wall_clock_cells = f" | {format_interactions(seconds)} | {format_interactions(total)}"
         goal_cell = ""
         if references:
             at_goal = sum(value >= goal - config.target_tolerance for value in finals[folder])
@@ -205,16 +264,21 @@ def external_table(family: Family, env: str, groups: dict[str, list[dict[str, An
         lines.append(
             f"| {_label(family, folder)} | {len(finished)} | {quartiles(finals[folder])} "
             f"| {', '.join(f'{value:.2f}' for value in finals[folder]) or '—'} "
-            f"| {format_interactions(to_target[folder])} "
+            f"| {format_interactions(to_target[folder])}{wall_clock_cells} "
             f"| {sum(value is not None for value in reached)}/{len(finished)}{goal_cell} "
             f"| {_stale_cell(runs)} |"
         )
-    if "a2d" in medians and "ppo_view" in medians and high > low:
-        gap = (medians["a2d"] - medians["ppo_view"]) / (high - low)
+    baselines = [method for method in VIEW_BASELINES if method in medians]
+    a2d = family.recommended
+    if a2d in medians and baselines and high > low:
+        baseline = max(baselines, key=lambda method: medians[method])
+        ours, theirs = family.methods[a2d].label if a2d != "a2d" else "A2D", family.methods[baseline].label
+        gap = (medians[a2d] - medians[baseline]) / (high - low)
+        span = "the return range" if family.normalisation == "return_range" else "the random-to-oracle span"
         lines += [
             "",
-            f"A2D − PPO (view), medians: {gap:+.3f} of the return range; interactions to {target:.3g}: A2D "
-            f"{format_interactions(to_target['a2d'])}, PPO (view) {format_interactions(to_target['ppo_view'])}.",
+            f"{ours} − {theirs}, medians: {gap:+.3f} of {span}; interactions to {target:.3g}: {ours} "
+            f"{format_interactions(to_target[a2d])}, {theirs} {format_interactions(to_target[baseline])}.",
         ]
     return [*lines, ""]
 
@@ -295,10 +359,14 @@ def write_suite_report(
     command: str,
     drivers: Sequence[dict[str, Any]] = (),
     damaged: Sequence[str] = (),
+    random_returns: dict[str, float] | None = None,
 ) -> list[Path]:
-    """The table (``<suite>.md``) and one figure per env (``<suite>_<env>.png``) of the driving or external suite.
+    """The table (``<suite>.md``) and one figure per env (``<suite>_<env>.png``) of a suite other than the
+    gridworlds.
 
     :param drivers: The hand-coded drivers' scores (rows of ``benchmarks/drivers.py``) the driving tables show
+    :param random_returns: ``env -> the random policy's mean return`` (:func:`read_random_returns`), which the
+        suites with ``normalisation="random_oracle"`` score 0
     :param damaged: The lines that list the damaged runs left out (:func:`sb3_a2d.experiments.summaries.damaged_lines`)
     :return: the files written
     """
@@ -328,12 +396,14 @@ def write_suite_report(
             "",
         ]
     files = []
+    scales: dict[str, tuple[float, float] | None] = {}
     for env in sorted(by_env):
         groups = {folder: list(method_runs) for folder, method_runs in by_env[env].items()}
+        scales[env] = env_scale(family, env, groups, random_returns or {}) if env in family.envs else None
         if family.final_evaluation == "driving":
             lines += driving_table(family, env, groups, drivers)
         else:
-            lines += external_table(family, env, groups)
+            lines += external_table(family, env, groups, scales[env])
         labels = {folder: _label(family, folder) for folder in groups}
         figure = plot_curves(env, groups, labels, out / f"{family.name}_{env}.png", family.envs[env].return_range)
         lines += [f"![{figure.stem}]({figure.name})", ""]
@@ -341,14 +411,20 @@ def write_suite_report(
     if family.final_evaluation == "returns":
         from sb3_a2d.experiments.aggregate import write_aggregate
 
+        normalisation = (
+            "Normalised per env by its return range: 0 its lowest return, 1 its highest."
+            if family.normalisation == "return_range"
+            else "Normalised per env: 0 the uniformly random policy's mean return (`benchmarks/random_returns.py`), "
+            "1 the median final return of the privileged oracle (RL (MDP)); envs without both are left out."
+        )
         aggregate_files, aggregate_lines = write_aggregate(
             runs,
-            lambda env: family.envs[env].return_range if env in family.envs else None,
+            scales.get,
             out,
             family.name,
             labels={run["method_folder"]: _label(family, run["method_folder"]) for run in runs},
             metric=family.report_metric,
-            normalisation="Normalised per env by its return range: 0 its lowest return, 1 its highest.",
+            normalisation=normalisation,
         )
         files += aggregate_files
         lines += aggregate_lines
@@ -374,6 +450,23 @@ def read_drivers(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def read_random_returns(path: Path, suite: str) -> dict[str, float]:
+    """``env -> the random policy's mean return`` on the envs of ``suite`` in ``path`` (the rows of
+    ``benchmarks/random_returns.py``), empty if the file is missing.
+
+    :raises SystemExit: naming the file and the command that writes it, if it is not such a file
+    """
+    if not path.is_file():
+        return {}
+    fix = "write it again with python benchmarks/random_returns.py"
+    try:
+        record = json.loads(path.read_bytes())
+        rows = record["rows"]
+        return {row["env"]: float(row["mean_return"]) for row in rows if row["suite"] == suite}
+    except (ValueError, KeyError, TypeError) as error:
+        raise SystemExit(f"{path}: not the random policy's returns ({error!r}); {fix}") from None
+
+
 def report_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m sb3_a2d.experiments report",
@@ -395,6 +488,13 @@ def report_parser() -> argparse.ArgumentParser:
         default=DRIVERS_FILE,
         help=f"the hand-coded drivers' scores that driving tables show (default: {DRIVERS_FILE}, from "
         "benchmarks/drivers.py; left out where the file is missing)",
+    )
+    parser.add_argument(
+        "--random-returns",
+        type=Path,
+        default=RANDOM_RETURNS_FILE,
+        help=f"the random policy's returns that the control and popgym suites score 0 (default: "
+        f"{RANDOM_RETURNS_FILE}, from benchmarks/random_returns.py; without it their aggregate is left out)",
     )
     return parser
 
@@ -425,6 +525,7 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
         files = write_report(group_runs(runs), out, command, listed)
     else:
         drivers = read_drivers(args.drivers)
-        files = write_suite_report(family, runs, out, command, drivers, listed)
+        random_returns = read_random_returns(args.random_returns, family.name)
+        files = write_suite_report(family, runs, out, command, drivers, listed, random_returns)
     print(f"Wrote {', '.join(str(path) for path in files)}")
     return files

@@ -27,11 +27,14 @@ def quartiles(values: Sequence[float], digits: int = 2) -> str:
     return f"{median:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def first_reaching(run: dict[str, Any], target: float, column: str = "trainee_return") -> float | None:
-    """The interactions of the first evaluation of ``run`` at or above ``target``, or ``None``."""
+def first_reaching(
+    run: dict[str, Any], target: float, column: str = "trainee_return", value: str = "interactions"
+) -> float | None:
+    """The ``value`` (interactions, or e.g. ``train_wall_clock_s``) of the first evaluation of ``run`` whose
+    ``column`` is at or above ``target``, or ``None``."""
     for row in run["rows"]:
         if row[column] >= target:
-            return row["interactions"]
+            return row[value]
     return None
 
 
