@@ -510,3 +510,43 @@ def test_a_progress_file_keeps_its_format(tmp_path):
     committed = sorted(repo.glob("results/gridworld/TigerDoor/*/seed_0/progress.csv"))
     for other in committed:
         assert other.read_bytes().startswith(f"{header}\r\n".encode()), other
+
+
+# ----- suites scored from the random policy to the oracle -----
+
+
+def test_the_control_report_scores_returns_from_the_random_policy_to_the_oracle(tmp_path, monkeypatch):
+    """On a suite whose best return is not known, 0 is the random policy's mean return (from
+    ``benchmarks/random_returns.py``'s file) and 1 the oracle's median final return: the table's A2D-versus-baseline
+    gap and the aggregate are in those units, and without the file the aggregate is left out, saying why."""
+    pytest.importorskip("mujoco")
+    monkeypatch.setattr("sb3_a2d.experiments.aggregate.BOOTSTRAP_REPS", 100)
+    results = tmp_path / "results"
+    finals = {"rl_mdp": (1000.0, 1200.0, 1100.0), "a2d": (500.0, 600.0, 550.0), "ppo_view": (300.0, 400.0, 350.0)}
+    for method, returns in finals.items():
+        for seed, final in enumerate(returns):
+            rows = [progress_row(0, 10.0), progress_row(51_200, final / 2), progress_row(102_400, final)]
+            write_run(RunSpec("HopperP", method, seed, 102_400, str(results), suite="control"), final, rows)
+    random_file = tmp_path / "random_returns.json"
+    random_file.write_text(json.dumps({"rows": [{"suite": "control", "env": "HopperP", "mean_return": 100.0}]}))
+    out = tmp_path / "report"
+    argv = ["report", "--suite", "control", "--results", str(results), "--out", str(out)]
+    main([*argv, "--random-returns", str(random_file)])
+    table = (out / "control.md").read_text()
+    assert "normalised from the random policy's 100 to the oracle's median 1.1e+03" in table
+    # (550 - 350) / (1100 - 100)
+    assert "A2D − PPO (view, 4 frames), medians: +0.200 of the random-to-oracle span" in table
+    # IQM of A2D's scores (400, 450, 500) / 1000 and the oracle's (0.9, 1.0, 1.1): each method's middle seed
+    aggregate = {line.split(" | ")[0]: line for line in table.splitlines() if line.startswith("| ")}
+    assert aggregate["| A2D (4 frames)"].startswith("| A2D (4 frames) | 0.45 |")
+    assert aggregate["| RL (MDP, oracle)"].startswith("| RL (MDP, oracle) | 1.00 |")
+    # Wall-clock to 90 % of the best median (1100): the oracle's seeds reach it at their last evaluation
+    row = next(line for line in table.splitlines() if line.startswith("| RL (MDP, oracle) | 3 |"))
+    assert "| 51 | 3 |" in row  # train_wall_clock_s of the row at 102,400 interactions, and the run's wall-clock
+    main([*argv, "--random-returns", str(tmp_path / "missing.json")])
+    table = (out / "control.md").read_text()
+    assert "not normalised: the random policy's return or the oracle's runs are missing" in table
+    assert "## Aggregate" not in table
+    random_file.write_text("[1, 2]")
+    with pytest.raises(SystemExit, match="write it again with python benchmarks/random_returns"):
+        main([*argv, "--random-returns", str(random_file)])
