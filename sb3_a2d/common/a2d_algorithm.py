@@ -1,60 +1,54 @@
 """The part of A2D that does not depend on how the expert is updated (Warrington et al., "Robust Asymmetric
-Learning in POMDPs", ICML 2021), read as the paper's Algorithm 1: the mixture rollouts, the importance weights and
-the advantages of the expert's update, the projection of the trainee onto the expert over the imitation buffer,
-the divergence term, the beta schedule, and the loop.
+Learning in POMDPs", ICML 2021), read as the paper's Algorithm 1: the arguments, the set-up, the three steps of an
+iteration and the loop.
 
-What is not the algorithm lives beside it: the arguments' handling (:mod:`sb3_a2d.common.arguments`), saving,
-loading and deployment (:mod:`sb3_a2d.common.save_load`), the trainee's value fit (:mod:`sb3_a2d.common.value_fit`)
-and the checks of the data the networks read (:mod:`sb3_a2d.common.data_checks`).
+What the steps are made of lives beside it, a mixin a job: the rollout under the mixture pi_beta, its buffers and
+beta's schedule (:mod:`sb3_a2d.common.mixture_rollout`), the terms of the expert's update
+(:mod:`sb3_a2d.common.expert_gradient`), the projection's loss and divergence (:mod:`sb3_a2d.common.projection`) and
+the logs (:mod:`sb3_a2d.common.logs`); so does what is not the algorithm: the arguments' handling
+(:mod:`sb3_a2d.common.arguments`), saving, loading and deployment (:mod:`sb3_a2d.common.save_load`), the trainee's
+value fit (:mod:`sb3_a2d.common.value_fit`) and the checks of the data the networks read
+(:mod:`sb3_a2d.common.data_checks`).
 
 :class:`sb3_a2d.A2D` updates the expert with PPO's clipped surrogate, :class:`sb3_a2d.A2DTRPO` with a TRPO step;
 :class:`sb3_a2d.RecurrentA2D` is ``A2D`` with an LSTM trainee, through the rollout's named steps that it overrides.
 """
 
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
-from stable_baselines3.common.type_aliases import GymEnv, PyTorchObs, Schedule
-from stable_baselines3.common.utils import explained_variance, obs_as_tensor
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_a2d.common.arguments import A2DArguments
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer, ImitationBuffer
 from sb3_a2d.common.asymmetric.keys import DEFAULT_EXPERT_KEYS, DEFAULT_TRAINEE_KEYS, sub_space
-from sb3_a2d.common.asymmetric.policies import (
-    A2DPolicy,
-    action_distribution_params,
-    action_kl,
-    actor_parameters,
-    distribution_from_params,
-    latent_and_value,
-    latent_and_value_from_features,
-)
+from sb3_a2d.common.asymmetric.policies import A2DPolicy, actor_parameters
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 from sb3_a2d.common.data_checks import (
     check_env_sub_spaces,
-    check_finite_inputs,
-    check_finite_outputs,
     check_finite_parameters,
     check_finite_rollout,
     check_finite_terminal_observations,
-    raise_non_finite_gradient,
 )
+from sb3_a2d.common.expert_gradient import ExpertGradient
+from sb3_a2d.common.logs import A2DLogs
+
+# Importable from here as well: callers and tests import BETA_EPSILON and mixture_log_prob from this module
+from sb3_a2d.common.mixture_rollout import BETA_EPSILON, MixtureRollout, mixture_log_prob  # noqa: F401
+from sb3_a2d.common.projection import TraineeProjection
 from sb3_a2d.common.save_load import A2DSaveLoad, constructor_kwargs
 from sb3_a2d.common.validation import (
     A2D_RULES,
-    ADAPTIVE_DIVERGENCE_COEF_RANGE,
     Rule,
-    checked_beta,
     checked_schedule,
     checked_total_timesteps,
     flag,
@@ -65,20 +59,10 @@ from sb3_a2d.common.value_fit import TraineeValueFit
 
 SelfA2DAlgorithm = TypeVar("SelfA2DAlgorithm", bound="A2DAlgorithm")
 
-#: Below this, beta is set to exactly 0 so the expert stops acting (and the gradient becomes unbiased)
-BETA_EPSILON = 1e-3
 
-
-def mixture_log_prob(expert_log_prob: th.Tensor, trainee_log_prob: th.Tensor, beta: float) -> th.Tensor:
-    """log pi_beta(a | s, b) = log(beta pi_theta(a | s) + (1 - beta) pi_psi(a | b)), computed stably."""
-    if beta >= 1.0:
-        return expert_log_prob
-    if beta <= 0.0:
-        return trainee_log_prob
-    return th.logaddexp(expert_log_prob + np.log(beta), trainee_log_prob + np.log1p(-beta))
-
-
-class A2DAlgorithm(A2DArguments, A2DSaveLoad, OnPolicyAlgorithm):
+class A2DAlgorithm(
+    MixtureRollout, ExpertGradient, TraineeProjection, A2DLogs, A2DArguments, A2DSaveLoad, OnPolicyAlgorithm
+):
     """Adaptive Asymmetric DAgger (A2D), paper Algorithm 1, without its expert update (base class of
     :class:`~sb3_a2d.A2D`, the PPO update, and :class:`~sb3_a2d.A2DTRPO`, the TRPO update).
 
@@ -360,38 +344,7 @@ class A2DAlgorithm(A2DArguments, A2DSaveLoad, OnPolicyAlgorithm):
             self.expert.load_state_dict(self._pretrained_expert.state_dict())
             self._pretrained_expert = None
 
-    def _stores_trainee_features(self) -> bool:
-        """Whether the rollout keeps the trainee's features: where its value fit reads them (a subclass that fits no
-        trainee value keeps none)."""
-        return self.trainee_value_fit.reads_stored_features
-
-    def _build_buffers(self, stored_space: spaces.Dict) -> None:
-        """The rollout buffer and the imitation buffer D, on the keys some network reads. The rollout buffer keeps
-        the trainee's features when the value fit reads them without training the extractor that produced them:
-        the trainee does not move between the rollout and the value fit, so they are its features then."""
-        self.rollout_buffer = A2DRolloutBuffer(
-            self.n_steps,
-            stored_space,
-            self.action_space,
-            self.device,
-            self.gae_lambda,
-            self.gamma,
-            self.n_envs,
-            trainee_features_dim=self.trainee.features_dim if self._stores_trainee_features() else 0,
-        )
-        self.imitation_buffer = ImitationBuffer(self.imitation_buffer_size, stored_space, self.device)
-
-    def _current_ent_coef(self) -> float:
-        return self.ent_coef_schedule(self._current_progress_remaining)
-
     # ----- step 1: gather under the mixture -----
-
-    def collect_rollouts(
-        self, env: VecEnv, callback: BaseCallback, rollout_buffer: RolloutBuffer, n_rollout_steps: int
-    ) -> bool:
-        """SB3's name for the first step of A2D: see :meth:`gather_under_mixture`."""
-        assert isinstance(rollout_buffer, A2DRolloutBuffer)
-        return self.gather_under_mixture(env, callback, rollout_buffer, n_rollout_steps)
 
     def gather_under_mixture(
         self, env: VecEnv, callback: BaseCallback, rollout_buffer: A2DRolloutBuffer, n_rollout_steps: int
@@ -467,107 +420,6 @@ class A2DAlgorithm(A2DArguments, A2DSaveLoad, OnPolicyAlgorithm):
         callback.on_rollout_end()
         return True
 
-    def _update_trainee_episodes(self, infos: list[dict[str, Any]], dones: np.ndarray) -> None:
-        """Keep the returns of the episodes that the trainee acted in alone (beta = 0 at every step of them): the
-        rollout's ``ep_rew_mean`` is the mixture's, these are the deployable trainee's own."""
-        if len(self._episode_max_beta) != len(dones):
-            self._episode_max_beta = np.ones(len(dones))  # episodes under way when counting starts are not counted
-        self._episode_max_beta = np.maximum(self._episode_max_beta, self.beta)
-        for index in np.flatnonzero(dones):
-            episode = infos[index].get("episode")
-            if episode is not None and self._episode_max_beta[index] == 0.0:
-                self.trainee_ep_info_buffer.append(episode)
-            self._episode_max_beta[index] = self.beta
-
-    def dump_logs(self, iteration: int = 0) -> None:
-        """SB3's ``dump_logs``, with ``rollout/trainee_ep_rew_mean`` and ``rollout/trainee_ep_len_mean``: the mean
-        return and length of the last episodes that the trainee acted in alone (once beta is 0; before that, the
-        rollouts are the mixture's, which ``rollout/ep_rew_mean`` averages)."""
-        if self.trainee_ep_info_buffer:
-            episodes = list(self.trainee_ep_info_buffer)
-            self.logger.record("rollout/trainee_ep_rew_mean", float(np.mean([episode["r"] for episode in episodes])))
-            self.logger.record("rollout/trainee_ep_len_mean", float(np.mean([episode["l"] for episode in episodes])))
-        super().dump_logs(iteration)
-
-    def _check_finite(self, observation: dict[str, np.ndarray], rewards: np.ndarray | None) -> None:
-        """Raise at the first NaN or infinity of an observation (the keys some network reads) or a reward, naming
-        the key, the env index and the step (:func:`~sb3_a2d.common.validation.check_finite_inputs`)."""
-        check_finite_inputs(type(self).__name__, observation, rewards, self.policy.keys.all_keys, self.num_timesteps)
-
-    def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, Any]]:
-        """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
-        expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
-        trainee_latent, trainee_value, trainee_features = self._trainee_latent_and_value(
-            self.policy.trainee_observation(obs)
-        )
-        expert_params = action_distribution_params(self.expert, expert_latent)
-        trainee_params = action_distribution_params(self.trainee, trainee_latent)
-        if self.check_finite:
-            outputs = {"expert": expert_params, "trainee": trainee_params}
-            check_finite_outputs(type(self).__name__, outputs, self._networks(), self.num_timesteps)
-        if isinstance(self.action_space, spaces.Discrete):
-            # Straight from the logits: building torch Categoricals costs more than both networks on this path
-            expert_log_probs = th.log_softmax(expert_params, dim=-1)
-            trainee_log_probs = th.log_softmax(trainee_params, dim=-1)
-            mixture_log_probs = mixture_log_prob(expert_log_probs, trainee_log_probs, self.beta)
-            # Sampling pi_beta is the same as letting the expert act with probability beta, the trainee otherwise
-            actions = th.multinomial(th.exp(mixture_log_probs), 1)
-            expert_log_prob = expert_log_probs.gather(1, actions).flatten()
-            trainee_log_prob = trainee_log_probs.gather(1, actions).flatten()
-            actions = actions.flatten()
-        else:
-            expert_dist = distribution_from_params(self.expert, expert_params)
-            trainee_dist = distribution_from_params(self.trainee, trainee_params)
-            if self.beta >= 1.0:
-                actions = expert_dist.get_actions()
-            elif self.beta <= 0.0:
-                actions = trainee_dist.get_actions()
-            else:
-                expert_acts = th.rand(len(expert_value), device=self.device) < self.beta
-                actions = th.where(expert_acts[:, None], expert_dist.get_actions(), trainee_dist.get_actions())
-            expert_log_prob = expert_dist.log_prob(actions)
-            trainee_log_prob = trainee_dist.log_prob(actions)
-        return actions, {
-            "expert_log_prob": expert_log_prob,
-            "trainee_log_prob": trainee_log_prob,
-            "mixture_log_prob": mixture_log_prob(expert_log_prob, trainee_log_prob, self.beta),
-            "expert_value": expert_value,
-            "trainee_value": trainee_value,
-            "mixture_value": self.beta * expert_value + (1.0 - self.beta) * trainee_value,
-            "trainee_distribution_params": trainee_params,
-            "trainee_features": trainee_features,
-        }
-
-    def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
-        """The trainee's actor latent, V_psi(b) and, if the rollout buffer stores them, its features at a rollout
-        step."""
-        features = self.trainee.extract_features(trainee_obs)
-        latent, value = latent_and_value_from_features(self.trainee, features)
-        if self.rollout_buffer.trainee_features_dim == 0:
-            return latent, value, None
-        assert isinstance(features, th.Tensor)  # stored only for a shared extractor, whose output is one tensor
-        return latent, value, features
-
-    def _mixture_value(self, obs: PyTorchObs) -> th.Tensor:
-        """V_beta = beta V_theta(s) + (1 - beta) V_psi(b) (Algorithm 1, line 10)."""
-        expert_value = self.expert.predict_values(self.policy.expert_observation(obs)).flatten()
-        trainee_value = self.trainee.predict_values(self.policy.trainee_observation(obs)).flatten()
-        return self.beta * expert_value + (1.0 - self.beta) * trainee_value
-
-    def _terminal_value(self, terminal_obs: PyTorchObs, env_index: int) -> float:
-        """V_beta of the terminal observation of env ``env_index``, whose episode was truncated."""
-        return self._mixture_value(terminal_obs)[0].item()
-
-    def _last_mixture_values(self, obs: PyTorchObs, dones: np.ndarray) -> th.Tensor:
-        """V_beta of the observations after the rollout's last step (GAE bootstraps from them)."""
-        return self._mixture_value(obs)
-
-    def _add_to_imitation_buffer(self, rollout_buffer: A2DRolloutBuffer) -> None:
-        """Append the rollout's observations to D."""
-        self.imitation_buffer.add(
-            {key: obs.reshape(-1, *obs.shape[2:]) for key, obs in rollout_buffer.observations.items()}
-        )
-
     # ----- step 2: refine the expert -----
 
     def refine_expert(self) -> None:
@@ -591,67 +443,11 @@ class A2DAlgorithm(A2DArguments, A2DSaveLoad, OnPolicyAlgorithm):
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """The expert's surrogate loss on a batch, given log pi_theta(a | s) under the current parameters; at
         theta = theta_old its gradient is -E[w A grad log pi_theta], the A2D estimator (subclasses implement it
-        from :meth:`weighted_advantages`).
+        from :meth:`~sb3_a2d.common.expert_gradient.ExpertGradient.weighted_advantages`).
 
         :return: the loss and the ratio r = pi_theta / pi_theta_old
         """
         raise NotImplementedError
-
-    def importance_weights(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
-        """w = pi_theta_old(a | s) / pi_beta(a | s, b), detached, optionally truncated at ``max_importance_weight``."""
-        weights = th.exp(batch.expert_log_prob - batch.old_log_prob)
-        if self.max_importance_weight is not None:
-            weights = th.clamp(weights, max=self.max_importance_weight)
-        return weights
-
-    def weighted_advantages(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
-        """w A: the importance weights times the (normalized) advantages of the batch."""
-        return self.importance_weights(batch) * self._normalized_advantages(batch.advantages)
-
-    def update_return_scale(self) -> None:
-        """Take the std of the rollout's returns into ``return_scale``, the largest so far."""
-        self.return_scale = max(self.return_scale, float(np.std(self.rollout_buffer.returns)))
-
-    def advantage_std_floor(self) -> float:
-        """The lower bound of the advantages' normalizing std now: ``relative_advantage_std_floor`` x the largest std
-        of a rollout's returns so far."""
-        return self.relative_advantage_std_floor * self.return_scale
-
-    def _normalized_advantages(self, advantages: th.Tensor) -> th.Tensor:
-        if not self.normalize_advantage or len(advantages) < 2:
-            return advantages
-        if self.return_scale == 0.0:
-            # Every return so far was the same (no reward seen yet, say): the advantages are the value functions'
-            # noise, and normalized they would be full-size steps along it
-            return th.zeros_like(advantages)
-        std = th.clamp(advantages.std(), min=self.advantage_std_floor()) + 1e-8
-        return (advantages - advantages.mean()) / std
-
-    def divergence_on_rollout(self, batch: A2DRolloutBufferSamples, distribution: Distribution) -> th.Tensor:
-        """F on a rollout batch: the mean KL(pi_theta(.|s) || pi_psi(.|b)), differentiable in theta only.
-
-        The trainee's distribution is the one the rollout stored: the trainee does not move between the rollout and
-        the expert's update, so it is the trainee's now, held fixed while its value function is fitted.
-
-        :param batch: Rollout samples
-        :param distribution: The expert's action distribution on the batch, under the current parameters
-        :return: the mean divergence
-        """
-        trainee_distribution = distribution_from_params(self.trainee, batch.trainee_distribution_params)
-        return action_kl(distribution, trainee_distribution).mean()
-
-    def _actions(self, batch: A2DRolloutBufferSamples) -> th.Tensor:
-        if isinstance(self.action_space, spaces.Discrete):
-            return batch.actions.long().flatten()
-        return batch.actions
-
-    def _clip_gradients(self, parameters: Iterable[th.nn.Parameter]) -> None:
-        """Scale the gradients of ``parameters`` to a total 2-norm of at most ``max_grad_norm`` (SB3's clipping);
-        with ``check_finite``, refuse a non-finite gradient before the step that would take it."""
-        params = list(parameters)
-        total_norm = th.nn.utils.clip_grad_norm_(params, self.max_grad_norm)
-        if self.check_finite and not bool(th.isfinite(total_norm)):
-            raise_non_finite_gradient(type(self).__name__, params, self._networks(), self.num_timesteps)
 
     # ----- step 3: project the trainee -----
 
@@ -675,35 +471,6 @@ class A2DAlgorithm(A2DArguments, A2DSaveLoad, OnPolicyAlgorithm):
         self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)
         self.divergence = self.divergence_on_buffer()
 
-    def _imitation_batches(self) -> Iterator[Any]:
-        """One pass over D in minibatches of ``imitation_batch_size`` observations."""
-        return self.imitation_buffer.get(self.imitation_batch_size)
-
-    def imitation_loss(self, batch: Any) -> th.Tensor:
-        """F on a minibatch of D: the mean KL(pi_theta(.|s) || pi_psi(.|b)), the expert's labels recomputed now and
-        detached, differentiable in psi."""
-        with th.no_grad():
-            expert_distribution = self.policy.expert_distribution(batch)
-        return action_kl(expert_distribution, self.policy.trainee_distribution(batch)).mean()
-
-    def divergence_on_buffer(self, batch_size: int = 256) -> float:
-        """F(psi): the mean KL(pi_theta(.|s) || pi_psi(.|b)) under the current policies, over the newest rollout's
-        observations in the imitation buffer D. Those are samples of the occupancy of the mixture now, which F's
-        expectation is over; D's older rollouts came from earlier mixtures (and measuring them every iteration
-        would cost a pass over D).
-
-        :param batch_size: Observations per forward pass; on a CPU an image network costs more per observation in
-            batches much larger than the projection's, whose activations no longer fit in the cache
-        """
-        self.policy.set_training_mode(False)
-        total, count = 0.0, 0
-        with th.no_grad():
-            for obs in self.imitation_buffer.get(batch_size, shuffle=False, newest=self.n_steps * self.n_envs):
-                kl = action_kl(self.policy.expert_distribution(obs), self.policy.trainee_distribution(obs))
-                total += kl.sum().item()
-                count += len(kl)
-        return total / count if count > 0 else float("nan")
-
     # ----- the loop -----
 
     def train(self) -> None:
@@ -722,47 +489,6 @@ class A2DAlgorithm(A2DArguments, A2DSaveLoad, OnPolicyAlgorithm):
         self._log_iteration()
         self._n_iterations += 1
         self.beta = self._next_beta()
-
-    def _adapt_divergence_coef(self) -> None:
-        """With ``expert_divergence_coef="auto"``: PPO's adaptive KL penalty rule on F after the projection (see the
-        class docstring); the next expert update uses the new weight."""
-        if not (self._divergence_coef_adapts and self.train_expert) or not np.isfinite(self.divergence):
-            return
-        coef = self.divergence_coef
-        if self.divergence > 1.5 * self.target_divergence:
-            coef *= 2.0
-        elif self.divergence < self.target_divergence / 1.5:
-            coef /= 2.0
-        low, high = ADAPTIVE_DIVERGENCE_COEF_RANGE
-        self.divergence_coef = min(max(coef, low), high)
-
-    def _next_beta(self) -> float:
-        if self.beta_schedule is not None:
-            beta = checked_beta(self.beta_schedule(self._n_iterations), self._n_iterations, type(self).__name__)
-        elif not self.train_expert:
-            beta = 0.0  # AIL: the expert acts in the first iteration only
-        else:
-            beta = self.beta * self.beta_decay
-        return 0.0 if beta < BETA_EPSILON else beta
-
-    def _log_iteration(self) -> None:
-        weights = np.exp(self.rollout_buffer.expert_log_probs - self.rollout_buffer.log_probs)
-        self.logger.record("train/beta", self.beta)
-        self.logger.record("train/divergence", self.divergence)
-        if self.train_expert:
-            self.logger.record("train/divergence_coef", self.divergence_coef)
-        self.logger.record("train/importance_weight_mean", float(np.mean(weights)))
-        self.logger.record("train/importance_weight_max", float(np.max(weights)))
-        value_fit = self.trainee_value_fit
-        if value_fit.value_losses:
-            self.logger.record("train/trainee_value_loss", np.mean(value_fit.value_losses))
-        if value_fit.q_losses:
-            self.logger.record("train/q_loss", np.mean(value_fit.q_losses))
-        self.logger.record(
-            "train/explained_variance",
-            explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()),
-        )
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
 
     def learn(
         self: SelfA2DAlgorithm,
