@@ -10,6 +10,7 @@ from sb3_a2d.common.callbacks import A2DEvalCallback
 from sb3_a2d.common.export import export_trainee, export_trainee_torchscript, load_trainee
 from sb3_a2d.gpo import GPO
 from sb3_a2d.recurrent_a2d import RecurrentA2D
+from sb3_a2d.recurrent_gpo import RecurrentGPO
 
 version_file = os.path.join(os.path.dirname(__file__), "version.txt")
 with open(version_file) as file_handler:
@@ -26,6 +27,7 @@ __all__ = [
     "AsymmetricKeys",
     "AsymmetricPPO",
     "RecurrentA2D",
+    "RecurrentGPO",
     "__version__",
     "export_trainee",
     "export_trainee_torchscript",

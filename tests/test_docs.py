@@ -558,6 +558,7 @@ CAN_I_USE = {
     "modules/recurrent_a2d.md": ("RecurrentA2D", "MultiInputLstmPolicy"),
     "modules/asym_ppo.md": ("AsymmetricPPO", "MultiInputPolicy"),
     "modules/gpo.md": ("GPO", "MultiInputPolicy"),
+    "modules/recurrent_gpo.md": ("RecurrentGPO", "MultiInputLstmPolicy"),
 }
 _CAN_I_USE_ROW = re.compile(r"^\| *(?P<space>\w+) *\| *(?P<action>✔️|❌)[^|]*\| *(?P<observation>✔️|❌)[^|]*\|", re.M)
 
@@ -614,7 +615,7 @@ def takes(algorithm: str, policy: str, observation_space, action_space) -> str:
         dict(critic_keys=("state",), actor_keys=("obs",))
         if algorithm == "AsymmetricPPO"
         else dict(expert_keys=("state",), trainee_keys=("obs",))
-        if algorithm == "GPO"  # GPO has no imitation buffer: the learner imitates on the rollout
+        if algorithm in ("GPO", "RecurrentGPO")  # no imitation buffer: the learner imitates on the rollout
         else dict(expert_keys=("state",), trainee_keys=("obs",), imitation_buffer_size=16)
     )
     budget = dict(n_steps=16, batch_size=16) if algorithm == "A2DTRPO" else dict(n_steps=16, batch_size=16, n_epochs=1)

@@ -29,7 +29,7 @@ from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecNormalize
 
 import a2d_envs
-from sb3_a2d import A2D, A2DTRPO, GPO, AsymmetricPPO, RecurrentA2D
+from sb3_a2d import A2D, A2DTRPO, GPO, AsymmetricPPO, RecurrentA2D, RecurrentGPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
 from sb3_a2d.experiments.families import MEMORY, MEMORY_DRIVING
 from sb3_a2d.zoo import (
@@ -166,11 +166,14 @@ def test_every_yaml_entry_builds(algo, env_id):
     trainee_key = "image" if "image" in env.observation_space.spaces else "view"
     if trainee_key == "image":
         assert obs["image"].dtype == np.uint8  # never normalised
-    if algo == "gpo":
-        # GPO's guider reads the privileged state, its learner what A2D's trainee reads, through the same networks
+    if algo in ("gpo", "recurrent_gpo"):
+        # GPO's guider reads the privileged state, its learner what A2D's trainee reads, through the same networks;
+        # RecurrentGPO's learner through an LSTM, as RecurrentA2D's trainee
         memory_view = "image" if "OccludedPedestrian" in env_id else "compact"
         view = memory_view if env_id in a2d_envs.MEMORY_IDS else trainee_key
-        assert type(model) is GPO and list(model.trainee.observation_space.spaces) == [view]
+        assert type(model) is (GPO if algo == "gpo" else RecurrentGPO)
+        assert list(model.trainee.observation_space.spaces) == [view]
+        assert isinstance(model.trainee, RecurrentActorCriticPolicy) == (algo == "recurrent_gpo")
         assert "state" in model.expert.observation_space.spaces
         if view == "image":
             assert isinstance(model.trainee.features_extractor, SmallCNNCombinedExtractor)
@@ -234,6 +237,7 @@ def test_every_env_has_an_entry_for_every_algorithm():
     assert ids("a2d_trpo") == set(a2d_envs.GRIDWORLD_IDS)
     assert ids("a2d") == (every_id - ids("a2d_trpo")) | memory_ids
     assert ids("recurrent_a2d") == ids("ppo_lstm") == memory_ids
+    assert ids("recurrent_gpo") == ids("recurrent_a2d")  # the recurrent methods compare on the same envs
 
 
 def test_normalization_never_touches_images():

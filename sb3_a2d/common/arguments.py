@@ -90,6 +90,10 @@ class A2DArguments(_Base):  # type: ignore[misc,valid-type]
     argument_rules: ClassVar[tuple[Rule, ...]] = ()
     #: Whether the trainee is recurrent (an sb3-contrib ``RecurrentActorCriticPolicy``)
     recurrent_trainee: ClassVar[bool] = False
+    #: The algorithm's classes with a feed-forward and with a recurrent trainee, which the policy classes' checks
+    #: point to
+    feed_forward_class: ClassVar[str] = "A2D"
+    recurrent_class: ClassVar[str] = "RecurrentA2D"
     expert_keys: tuple[str, ...]
     trainee_keys: tuple[str, ...]
     privileged_keys: tuple[str, ...] | None
@@ -237,13 +241,13 @@ class A2DArguments(_Base):  # type: ignore[misc,valid-type]
             raise ValueError(
                 f"{owner}: the trainee is a recurrent policy ({type(self.trainee).__name__}), which needs its hidden "
                 f"states carried through the rollout and the projection; {owner} trains feed-forward trainees. Use "
-                "sb3_a2d.RecurrentA2D (policy 'MultiInputLstmPolicy') for a recurrent trainee."
+                f"sb3_a2d.{self.recurrent_class} (policy 'MultiInputLstmPolicy') for a recurrent trainee."
             )
         if self.recurrent_trainee and not isinstance(self.trainee, RecurrentActorCriticPolicy):
             raise ValueError(
                 f"{owner} trains a recurrent trainee, but trainee_class is {type(self.trainee).__name__}: pass an "
                 "sb3-contrib RecurrentActorCriticPolicy subclass (the default RecurrentMultiInputActorCriticPolicy), "
-                "or use sb3_a2d.A2D for a feed-forward trainee."
+                f"or use sb3_a2d.{self.feed_forward_class} for a feed-forward trainee."
             )
 
     def _load_expert(self, expert: str | ActorCriticPolicy) -> ActorCriticPolicy:

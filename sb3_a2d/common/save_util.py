@@ -29,7 +29,9 @@ from sb3_a2d.common.asymmetric.keys import a2d_network_keys
 from sb3_a2d.common.asymmetric.policies import A2DPolicy
 
 #: The algorithms of this package whose files :func:`check_model_file` tells apart, nearest subclass first
-PACKAGE_ALGORITHMS = ("RecurrentA2D", "A2DTRPO", "GPO", "A2D", "AsymmetricPPO")
+PACKAGE_ALGORITHMS = ("RecurrentGPO", "RecurrentA2D", "A2DTRPO", "GPO", "A2D", "AsymmetricPPO")
+#: Those whose models are A2D models (with an expert and a trainee): a model of one can start another from its expert
+A2D_FAMILY = ("A2D", "A2DTRPO", "RecurrentA2D", "GPO", "RecurrentGPO")
 
 
 class ParameterMismatchError(ValueError):
@@ -112,10 +114,13 @@ def saved_algorithm(data: dict[str, Any]) -> str:
     it saved: this package's class name, or a description of another library's model."""
     policy_module = str((data.get("policy_class") or {}).get("__module__", "")) if isinstance(data, dict) else ""
     if "expert_keys" in data:
-        if "imitation_sequence_length" in data:
-            return "RecurrentA2D"
+        # GPO's models hold its inner clip, and those of a recurrent trainee the sequence length that RecurrentA2D's
+        # constructor sets (RecurrentGPO's too, which inherits it)
+        recurrent = "imitation_sequence_length" in data
         if "inner_clip_range" in data:
-            return "GPO"
+            return "RecurrentGPO" if recurrent else "GPO"
+        if recurrent:
+            return "RecurrentA2D"
         return "A2DTRPO" if "cg_damping" in data else "A2D"
     if policy_module.startswith("sb3_a2d") and "actor_keys" in json.dumps(data.get("policy_kwargs", "")):
         return "AsymmetricPPO"
@@ -196,8 +201,7 @@ def check_model_file(path: Any, cls: type) -> None:
             f"another algorithm's, which {owner} would misread. Load it with {loader}(...)."
             + (
                 " To start an A2D model from its expert, pass expert=<this path> to the constructor."
-                if saver in ("A2D", "A2DTRPO", "RecurrentA2D", "GPO")
-                and family in ("A2D", "A2DTRPO", "RecurrentA2D", "GPO")
+                if saver in A2D_FAMILY and family in A2D_FAMILY
                 else ""
             )
         )

@@ -4,6 +4,7 @@ learner on the deployable keys; the learner imitates the guider, with an auxilia
 
 import math
 from collections import defaultdict
+from collections.abc import Iterator
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -137,6 +138,23 @@ class GPOLosses(NamedTuple):
     entropy: th.Tensor | None
 
 
+class GPOMinibatch(NamedTuple):
+    """What GPO's losses read on a minibatch of the rollout's steps, one row per step."""
+
+    #: The observations (all the stored keys: the guider's are selected from them)
+    observations: PyTorchObs
+    #: pi's distribution parameters on the steps, differentiable in the learner's actor
+    learner_params: th.Tensor
+    #: The actions taken (indices for a Discrete action space)
+    actions: th.Tensor
+    #: log beta(a | s), the guider's at the rollout
+    behavior_log_prob: th.Tensor
+    #: The guider's GAE advantages, as stored (the losses normalize them over the minibatch)
+    advantages: th.Tensor
+    #: The guider's GAE returns, its value function's targets
+    returns: th.Tensor
+
+
 class GPO(A2D):
     """Guided Policy Optimization (GPO; Li, Xie and Lu, "Guided Policy Optimization under Partial Observability",
     ICLR 2026): a *guider*, the expert of this package, which reads the privileged keys (``expert_keys``, and the
@@ -196,6 +214,8 @@ class GPO(A2D):
         ),
     )
     refused_arguments: ClassVar[dict[str, str]] = {**A2D.refused_arguments, **_REFUSED}
+    feed_forward_class: ClassVar[str] = "GPO"
+    recurrent_class: ClassVar[str] = "RecurrentGPO"
 
     def __init__(
         self,
@@ -348,6 +368,38 @@ class GPO(A2D):
         )
         return action_distribution_params(trainee, trainee.mlp_extractor.forward_actor(features))
 
+    def rollout_minibatches(self) -> Iterator[GPOMinibatch]:
+        """One pass over the rollout in minibatches of ``batch_size`` shuffled steps, each with the learner's
+        distribution parameters on it (computed when the minibatch is reached, after the previous step)."""
+        for batch in self.rollout_buffer.get(self.batch_size):
+            yield GPOMinibatch(
+                observations=batch.observations,
+                learner_params=self._learner_params(batch.observations),
+                actions=self._actions(batch),
+                behavior_log_prob=batch.expert_log_prob,
+                advantages=batch.advantages,
+                returns=batch.returns,
+            )
+
+    def minibatch_losses(self, minibatch: GPOMinibatch) -> tuple[GPOLosses, th.Tensor, th.Tensor]:
+        """GPO's losses on a minibatch (:meth:`gpo_losses`, the advantages normalized over it), the guider's value
+        loss (the squared error to the returns) and its entropy loss (-entropy, or its estimate -log mu(a | s) where
+        the distribution has no closed form), each a mean over the minibatch's steps."""
+        latent_pi, values = latent_and_value(self.expert, self.policy.expert_observation(minibatch.observations))
+        losses = self.gpo_losses(
+            action_distribution_params(self.expert, latent_pi),
+            minibatch.learner_params,
+            minibatch.actions,
+            minibatch.behavior_log_prob,
+            self._normalized_advantages(minibatch.advantages),
+        )
+        value_loss = F.mse_loss(minibatch.returns, values.flatten())
+        if losses.entropy is None:
+            entropy_loss = th.mean(th.log(losses.ratio) + minibatch.behavior_log_prob)
+        else:
+            entropy_loss = -losses.entropy
+        return losses, value_loss, entropy_loss
+
     # ----- step 2: the guider's and the learner's update -----
 
     def refine_expert(self) -> None:
@@ -356,11 +408,11 @@ class GPO(A2D):
         super().refine_expert()
 
     def update_expert(self) -> None:
-        """``n_epochs`` passes over the rollout in minibatches of ``batch_size``: on each, the guider's loss (its
-        surrogate and backtracking term, value loss and entropy bonus) and the learner's (imitation and RL term) are
-        backpropagated together (the two networks share no parameters), and each network takes a step of its own
-        optimizer. Stops early on ``target_kl`` (the guider's approximate KL to the rollout's guider); GPO-Penalty's
-        coefficient adapts after every epoch."""
+        """``n_epochs`` passes over the rollout in minibatches of ``batch_size`` (:meth:`rollout_minibatches`): on
+        each, the guider's loss (its surrogate and backtracking term, value loss and entropy bonus) and the learner's
+        (imitation and RL term), from :meth:`minibatch_losses`, are backpropagated together (the two networks share
+        no parameters), and each network takes a step of its own optimizer. Stops early on ``target_kl`` (the
+        guider's approximate KL to the rollout's guider); GPO-Penalty's coefficient adapts after every epoch."""
         ent_coef = self._current_ent_coef()
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         guider_parameters = list(self.expert.parameters())
@@ -370,21 +422,8 @@ class GPO(A2D):
         for epoch in range(self.n_epochs):
             stop = False
             epoch_divergences = []
-            for batch in self.rollout_buffer.get(self.batch_size):
-                actions = self._actions(batch)
-                latent_pi, values = latent_and_value(self.expert, self.policy.expert_observation(batch.observations))
-                losses = self.gpo_losses(
-                    action_distribution_params(self.expert, latent_pi),
-                    self._learner_params(batch.observations),
-                    actions,
-                    batch.expert_log_prob,
-                    self._normalized_advantages(batch.advantages),
-                )
-                value_loss = F.mse_loss(batch.returns, values.flatten())
-                if losses.entropy is None:
-                    entropy_loss = th.mean(th.log(losses.ratio) + batch.expert_log_prob)  # -entropy, estimated
-                else:
-                    entropy_loss = -losses.entropy
+            for minibatch in self.rollout_minibatches():
+                losses, value_loss, entropy_loss = self.minibatch_losses(minibatch)
                 with th.no_grad():
                     log_ratio = th.log(losses.ratio)
                     approx_kl = th.mean(th.exp(log_ratio) - 1 - log_ratio).item()

@@ -24,6 +24,7 @@ ZOO_ALGORITHMS: dict[str, str] = {
     "asym_ppo": "sb3_a2d.AsymmetricPPO",
     "gpo": "sb3_a2d.GPO",
     "recurrent_a2d": "sb3_a2d.RecurrentA2D",
+    "recurrent_gpo": "sb3_a2d.RecurrentGPO",
 }
 
 Sampler = Callable[[optuna.Trial, int, int, dict], dict[str, Any]]
@@ -42,6 +43,8 @@ ZOO_SAMPLERS: dict[str, tuple[Sampler, Converter]] = {
     # PPO's search space too, until GPO has its own: GPO takes PPO's arguments (n_steps, batch_size, gamma, ...),
     # its own (inner_clip_range, learner_rl_coef, variant) stay the YAML entry's
     "gpo": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params),
+    # GPO's, for the same reason: RecurrentGPO takes GPO's arguments, its LSTM's size stays the YAML entry's
+    "recurrent_gpo": (rl_zoo3.hyperparams_opt.sample_ppo_params, rl_zoo3.hyperparams_opt.convert_onpolicy_params),
 }
 
 

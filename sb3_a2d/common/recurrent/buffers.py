@@ -30,7 +30,7 @@ class RecurrentA2DRolloutBuffer(A2DRolloutBuffer):
     actor and of its value function) at every step, as sb3-contrib's ``RecurrentDictRolloutBuffer`` does.
 
     ``get`` yields shuffled single transitions, for the feed-forward expert's update; :meth:`get_sequences` yields
-    sequences, for the trainee's recurrent value function.
+    sequences, for what runs the trainee's LSTM (RecurrentA2D's value fit, RecurrentGPO's update).
 
     :param buffer_size: Number of steps per environment
     :param observation_space: Dict observation space (the union of expert and trainee keys)
@@ -112,6 +112,9 @@ class RecurrentA2DRolloutBuffer(A2DRolloutBuffer):
         states_vf = _states_at(self.hidden_states_vf[first], self.cell_states_vf[first], starts)
         return RolloutSequenceSamples(
             observations={key: obs.reshape((n_padded, *self.obs_shape[key])) for key, obs in padded.items()},
+            actions=pad(self.actions[batch_inds]).reshape((n_padded, *self.actions.shape[1:])),
+            expert_log_prob=pad_and_flatten(self.expert_log_probs[batch_inds]),
+            advantages=pad_and_flatten(self.advantages[batch_inds]),
             returns=pad_and_flatten(self.returns[batch_inds]),
             lstm_states=RNNStates(
                 tuple(self.to_torch(state).contiguous() for state in states_pi),

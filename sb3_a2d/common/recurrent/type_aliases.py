@@ -8,7 +8,8 @@ from stable_baselines3.common.type_aliases import TensorDict
 
 
 class RolloutSequenceSamples(NamedTuple):
-    """A minibatch of whole sequences of the rollout, padded to one length, for the trainee's recurrent value fit.
+    """A minibatch of whole sequences of the rollout, padded to one length, for what runs the trainee's LSTM over the
+    rollout: RecurrentA2D's value fit, RecurrentGPO's update.
 
     Tensors of per-step quantities are flat, ``(n_seq * max_length, ...)``, sequence after sequence; ``mask`` is 0 on
     the padding. No sequence crosses an episode boundary, and ``lstm_states`` is the trainee's state at each
@@ -16,6 +17,10 @@ class RolloutSequenceSamples(NamedTuple):
     """
 
     observations: TensorDict
+    actions: th.Tensor
+    #: log pi_theta(a | s), the expert's log-probability of the action at the rollout
+    expert_log_prob: th.Tensor
+    advantages: th.Tensor
     returns: th.Tensor
     lstm_states: RNNStates
     mask: th.Tensor
