@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 import a2d_envs
 from sb3_a2d import A2D, A2DTRPO, GPO, AsymmetricPPO, RecurrentA2D, RecurrentGPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
-from sb3_a2d.experiments.families import MEMORY, MEMORY_DRIVING
+from sb3_a2d.experiments.families import CONTROL, MEMORY, MEMORY_DRIVING, POPGYM
 from sb3_a2d.zoo import (
     ZOO_ALGORITHMS,
     config_folder,
@@ -227,16 +227,19 @@ def test_every_env_has_an_entry_for_every_algorithm():
     every_id = set(a2d_envs.GRIDWORLD_IDS) | set(a2d_envs.DRIVING_IDS) | set(a2d_envs.EXTERNAL_IDS)
     # The memory suite's envs have the entries of its methods (RL (MDP), A2D, RecurrentA2D, RecurrentPPO)
     memory_ids = {config.env_id for family in (MEMORY, MEMORY_DRIVING) for config in family.envs.values()}
+    # The control and popgym suites' envs have an entry for every method of theirs, feed-forward and recurrent
+    suite_ids = {config.env_id for family in (CONTROL, POPGYM) for config in family.envs.values()}
 
     def ids(algo: str) -> set[str]:
         return {env_id for name, env_id in yaml_entries() if name == algo}
 
-    assert ids("ppo") == every_id | memory_ids
-    assert ids("asym_ppo") == every_id
+    assert ids("ppo") == every_id | memory_ids | suite_ids
+    assert ids("asym_ppo") == every_id | suite_ids
     # A2D's: the gridworlds with the TRPO expert update, the other envs with the PPO one
     assert ids("a2d_trpo") == set(a2d_envs.GRIDWORLD_IDS)
-    assert ids("a2d") == (every_id - ids("a2d_trpo")) | memory_ids
-    assert ids("recurrent_a2d") == ids("ppo_lstm") == memory_ids
+    assert ids("a2d") == (every_id - ids("a2d_trpo")) | memory_ids | suite_ids
+    assert ids("recurrent_a2d") == ids("ppo_lstm") == memory_ids | suite_ids
+    assert suite_ids <= ids("gpo")
     assert ids("recurrent_gpo") == ids("recurrent_a2d")  # the recurrent methods compare on the same envs
 
 

@@ -99,7 +99,7 @@ a2d_envs/Pendulum-HiddenVelocity-v0:
   <<: *external
   n_timesteps: !!float 2e5
 
-# Tiger Door Memory with a feed-forward learner (GPO has no recurrent learner yet), as a2d.yml's entry.
+# Tiger Door Memory with a feed-forward learner, as a2d.yml's entry (recurrent_gpo.yml has the LSTM learner's).
 a2d_envs/TigerDoorMemory-v0:
   n_timesteps: !!float 3e5
   policy: MultiInputPolicy

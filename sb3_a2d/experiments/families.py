@@ -474,6 +474,7 @@ _POPGYM_METHODS: dict[str, Method] = {
     "recurrent_a2d": Method("A2D (LSTM)", "recurrent_a2d", ("state", "view"), _VIEW_TRAINEE),
     "a2d": Method("A2D (feed-forward)", "a2d", ("state", "view"), _VIEW_TRAINEE),
     "gpo": Method("GPO (feed-forward)", "gpo", ("state", "view"), _VIEW_TRAINEE),
+    "recurrent_gpo": Method("GPO (LSTM)", "recurrent_gpo", ("state", "view"), _VIEW_TRAINEE),
     "ppo_view": Method("PPO (view)", "ppo", ("view",)),
     "recurrent_ppo": Method("RecurrentPPO (view)", "ppo_lstm", ("view",)),
     "rl_asym": Method("RL (Asym)", "asym_ppo", ("state", "view"), {"actor_keys": ["view"], "critic_keys": ["state"]}),
@@ -502,7 +503,7 @@ POPGYM = Family(
     groups={
         "all": tuple(_POPGYM_METHODS),
         "baselines": ("ppo_view", "recurrent_ppo", "rl_asym", "rl_mdp"),
-        "recurrent": ("recurrent_a2d", "recurrent_ppo", "recurrent_ail"),
+        "recurrent": ("recurrent_a2d", "recurrent_gpo", "recurrent_ppo", "recurrent_ail"),
     },
     default_methods="all",
     eval_freq=20_480,

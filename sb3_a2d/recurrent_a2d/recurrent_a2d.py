@@ -14,6 +14,7 @@ from stable_baselines3.common.type_aliases import GymEnv, PyTorchObs
 from sb3_a2d.a2d.a2d import A2D
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer
 from sb3_a2d.common.asymmetric.policies import action_kl
+from sb3_a2d.common.data_checks import check_finite_parameters
 from sb3_a2d.common.recurrent.buffers import RecurrentA2DRolloutBuffer, SequenceImitationBuffer
 from sb3_a2d.common.recurrent.policies import (
     RecurrentA2DPolicy,
@@ -22,6 +23,7 @@ from sb3_a2d.common.recurrent.policies import (
     recurrent_latent_and_value,
 )
 from sb3_a2d.common.recurrent.type_aliases import ImitationSequenceSamples
+from sb3_a2d.common.save_util import save_atomically
 from sb3_a2d.common.validation import (
     Rule,
     positive_int,
@@ -229,9 +231,12 @@ class RecurrentA2D(A2D):
         ``type(model.trainee).load(path)`` (e.g. ``RecurrentMultiInputActorCriticPolicy.load``) returns a policy whose
         observation space holds only the trainee keys; its ``predict({"view": ...}, state, episode_start)`` equals
         ``model.predict(full_observation, state, episode_start)``. The file is what ``policy.save`` writes, with the
-        LSTM's arguments added (:func:`~sb3_a2d.common.recurrent.policies.recurrent_constructor_parameters`).
+        LSTM's arguments added (:func:`~sb3_a2d.common.recurrent.policies.recurrent_constructor_parameters`). It is
+        written beside ``path`` and renamed over it, so a failed save leaves the previous file whole.
         """
-        th.save({"state_dict": self.trainee.state_dict(), "data": recurrent_constructor_parameters(self.trainee)}, path)
+        check_finite_parameters(type(self).__name__, {"trainee": self.trainee}, "save_trainee")
+        state = {"state_dict": self.trainee.state_dict(), "data": recurrent_constructor_parameters(self.trainee)}
+        save_atomically(lambda target: th.save(state, target), path)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "_last_lstm_states"]
