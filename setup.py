@@ -20,7 +20,7 @@ extras_popgym = ["popgym>=1.0.7,<1.1"]
 # and the aggregate figure (rliable, imported lazily). pandas < 3 as rl-zoo3's own plots extra has it: rliable pins
 # arch < 8, and arch 7 does not import with pandas 3
 extras_plots = ["matplotlib", "pandas>=2.2,<3", "seaborn", "scipy>=1.10", "rliable>=1.2"]
-# python -m sb3_a2d.experiments: builds methods from the zoo entries, locks run folders with filelock; --backend
+# python -m a2d_experiments: builds methods from the zoo entries, locks run folders with filelock; --backend
 # submitit hands runs to SLURM (or local subprocesses)
 extras_experiments = [*extras_zoo, "filelock>=3.12", "tqdm", "submitit>=1.5"]
 # ruff (lint and format) and mypy run in .ci/run before the tests; ruff's minor version fixes its formatting
@@ -29,14 +29,14 @@ extras_docs = ["sphinx>=9.0,<10", "myst-parser>=5.0,<6", "sphinx-rtd-theme>=3.1,
 extras_tests = ["pytest", "pytest-xdist", "tqdm", "rich", "tensorboard", "ruff>=0.17,<0.18", "mypy>=2.4"]
 
 # The commands of the zoo extra under their own names (rl-zoo3's own are rl_zoo3 train, enjoy, ...), as
-# python -m sb3_a2d.train etc. run them. The experiment runner has none: its main() returns what the command did
-# (counts, files), which a console script would hand to sys.exit as a failure
+# python -m sb3_a2d.train etc. run them, and the experiment runner's (python -m a2d_experiments)
 console_scripts = [
     "sb3-a2d-train = sb3_a2d.zoo.cli:train",
     "sb3-a2d-enjoy = sb3_a2d.zoo.cli:enjoy",
     "sb3-a2d-record-video = sb3_a2d.zoo.cli:record_video",
     "sb3-a2d-push-to-hub = sb3_a2d.zoo.cli:push_to_hub",
     "sb3-a2d-load-from-hub = sb3_a2d.zoo.cli:load_from_hub",
+    "sb3-a2d-experiments = a2d_experiments.cli:console_main",
 ]
 
 setup(
@@ -49,8 +49,11 @@ setup(
     license_expression="MIT",
     # The paper's; the package has no public repository or documentation host yet to list as Source/Documentation
     project_urls={"Paper": "https://arxiv.org/abs/2012.15566"},
-    packages=[*find_packages(include=["sb3_a2d", "sb3_a2d.*"]), "a2d_envs"],
-    package_dir={"sb3_a2d": "sb3_a2d", "a2d_envs": "envs"},
+    # The library (sb3_a2d), its environments (a2d_envs) and, apart from both, the research code that makes the
+    # results (a2d_experiments: the runner and reports, which `import sb3_a2d` never loads; its dependencies are
+    # the experiments and plots extras)
+    packages=[*find_packages(include=["sb3_a2d", "sb3_a2d.*"]), "a2d_envs", "a2d_experiments"],
+    package_dir={"sb3_a2d": "sb3_a2d", "a2d_envs": "envs", "a2d_experiments": "a2d_experiments"},
     # sb3_a2d/zoo_configs is a symlink to the repository's zoo_configs/ (as rl-zoo3 ships hyperparams/): the wheel
     # gets the YAML files themselves
     package_data={"sb3_a2d": ["version.txt", "py.typed", "zoo_configs/*.yml"]},

@@ -25,7 +25,7 @@ import numpy as np
 from jobs import read_rows, run_jobs
 
 from a2d_envs.gridworlds import shortest_path_actions
-from sb3_a2d.experiments.cloning import clone_into_policy
+from a2d_experiments.cloning import clone_into_policy
 
 TARGETS = {"TigerDoor": (-40.0, 5.5), "FrozenLake": (-20.0, 10.0)}
 
@@ -66,9 +66,9 @@ def run_one(env_name: str, trainee_key: str, seed: int, budget: int, eval_episod
     import torch as th
 
     import a2d_envs  # noqa: F401
-    from sb3_a2d.experiments.evaluation import evaluate_returns
-    from sb3_a2d.experiments.provenance import jsonable, provenance
-    from sb3_a2d.experiments.runner import constructor_defaults
+    from a2d_experiments.evaluation import evaluate_returns
+    from a2d_experiments.provenance import jsonable, provenance
+    from a2d_experiments.runner import constructor_defaults
     from sb3_a2d.zoo import load_zoo_config
 
     th.set_num_threads(1)
@@ -126,7 +126,7 @@ def main() -> None:
     parser.add_argument("--out", default="results/benchmarks/ail_failure.jsonl")
     args = parser.parse_args()
 
-    from sb3_a2d.experiments.provenance import provenance
+    from a2d_experiments.provenance import provenance
 
     commit = provenance()["git_commit"]
     rows = read_rows(args.out)

@@ -123,8 +123,8 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     from stable_baselines3.common.logger import configure
 
     import a2d_envs  # noqa: F401
+    from a2d_experiments.evaluation import evaluate_model
     from sb3_a2d import A2D
-    from sb3_a2d.experiments.evaluation import evaluate_model
 
     config: Config = CONFIGS[job["config"]]
     seed, overrides = job["seed"], dict(job["overrides"])
@@ -233,7 +233,7 @@ def main() -> None:
     parser.add_argument("--write", type=Path, default=None, help="write the table and provenance here (JSON)")
     args = parser.parse_args()
 
-    from sb3_a2d.experiments.planning import parse_overrides
+    from a2d_experiments.planning import parse_overrides
 
     overrides = parse_overrides(args.set)
     tag = "@".join(f"{key}={value}" for key, value in overrides) or "defaults"
@@ -277,7 +277,7 @@ def main() -> None:
     load = ", ".join(f"{value:.2f}" for value in os.getloadavg())
     print(f"wall-clock {time.perf_counter() - start:.0f} s; load average {load}")
     if args.write is not None:
-        from sb3_a2d.experiments.provenance import provenance
+        from a2d_experiments.provenance import provenance
 
         args.write.parent.mkdir(parents=True, exist_ok=True)
         record = {"command": vars(args) | {"out": str(args.out), "write": str(args.write)}, "provenance": provenance()}

@@ -38,7 +38,7 @@ from a2d_envs.driving import (
     ReactiveDriver,
     RememberingDriver,
 )
-from sb3_a2d.experiments.provenance import provenance
+from a2d_experiments.provenance import provenance
 
 DRIVERS = (PrivilegedDriver, CautiousDriver, CarelessDriver)
 #: The drivers of the scenario with a glimpse: the image-reading ones as well

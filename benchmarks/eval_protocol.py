@@ -5,7 +5,7 @@ An evaluation leaves out the episodes still running when its interactions run ou
 episodes. This runs ``--repeats`` such evaluations of each expert's stochastic policy and one evaluation over
 ``--episodes`` episodes, and prints both means with their standard errors.
 
-    python -m sb3_a2d.experiments.gridworld --env TigerDoor FrozenLake --methods rl_mdp --seeds 2 --budget 400000
+    python -m a2d_experiments.gridworld --env TigerDoor FrozenLake --methods rl_mdp --seeds 2 --budget 400000
     python benchmarks/eval_protocol.py --results results/gridworld --seeds 0 1
 """
 
@@ -16,8 +16,8 @@ import numpy as np
 import torch as th
 from stable_baselines3 import PPO
 
-from sb3_a2d.experiments.evaluation import evaluate_returns
-from sb3_a2d.experiments.gridworld import ENVS
+from a2d_experiments.evaluation import evaluate_returns
+from a2d_experiments.gridworld import ENVS
 from sb3_a2d.zoo import load_zoo_config
 
 

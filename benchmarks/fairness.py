@@ -18,9 +18,9 @@ import subprocess
 from collections import defaultdict
 from pathlib import Path
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.families import FAMILIES
-from sb3_a2d.experiments.report import method_of
+from a2d_experiments import storage
+from a2d_experiments.families import FAMILIES
+from a2d_experiments.report import method_of
 
 
 def at_points(results: Path, points: list[int]) -> tuple[dict[tuple[str, str], list[list[float]]], set[str]]:

@@ -9,7 +9,7 @@ from typing import Any
 def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, record: Callable[[dict], Any]) -> None:
     """Call ``run(*job)`` for every job and hand each result to ``record`` in job order (so that a resumable
     results file grows as runs finish); ``workers > 1`` runs them in that many processes, which die with this one
-    however it dies (:class:`sb3_a2d.experiments.backends.LocalProcessBackend`).
+    however it dies (:class:`a2d_experiments.backends.LocalProcessBackend`).
 
     :param run: A module-level function (worker processes must be able to import it)
     :param jobs: Its argument tuples
@@ -20,7 +20,7 @@ def run_jobs(run: Callable[..., dict], jobs: Sequence[tuple], workers: int, reco
         for job in jobs:
             record(run(*job))
         return
-    from sb3_a2d.experiments.backends import LocalProcessBackend
+    from a2d_experiments.backends import LocalProcessBackend
 
     backend = LocalProcessBackend(workers)
     completed = False

@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sb3_a2d.experiments.gridworld import ENVS, METHODS, RunSpec, run
+from a2d_experiments.gridworld import ENVS, METHODS, RunSpec, run
 
 
 def main() -> None:

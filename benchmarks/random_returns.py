@@ -6,7 +6,7 @@ Usage::
         [--out results/benchmarks/random_returns.json]
 
 The suites whose best return is not known (``normalisation="random_oracle"`` in
-:mod:`sb3_a2d.experiments.families`: the MuJoCo and POPGym suites) score a run's final return on a scale from this
+:mod:`a2d_experiments.families`: the MuJoCo and POPGym suites) score a run's final return on a scale from this
 policy's mean return (0) to the privileged oracle's median final return (1); their reports read the file this
 writes (``report --random-returns``). Each env of each suite plays ``--episodes`` episodes with seeds 0, 1, ... and
 actions drawn uniformly from its action space (the space seeded with the episode's seed), through its registered
@@ -23,10 +23,10 @@ import gymnasium as gym
 import numpy as np
 
 import a2d_envs  # noqa: F401  (registers the ids)
-from sb3_a2d.experiments.families import FAMILIES
-from sb3_a2d.experiments.provenance import provenance
-from sb3_a2d.experiments.report import RANDOM_RETURNS_FILE
-from sb3_a2d.experiments.storage import atomic_write
+from a2d_experiments.families import FAMILIES
+from a2d_experiments.provenance import provenance
+from a2d_experiments.report import RANDOM_RETURNS_FILE
+from a2d_experiments.storage import atomic_write
 
 
 def random_episode_return(env: gym.Env, seed: int) -> float:

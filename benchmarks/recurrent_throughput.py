@@ -20,7 +20,7 @@ import rl_zoo3
 import torch as th
 
 import a2d_envs  # noqa: F401
-from sb3_a2d.experiments.provenance import git_state
+from a2d_experiments.provenance import git_state
 from sb3_a2d.zoo import load_zoo_config, register_zoo_algorithms
 
 

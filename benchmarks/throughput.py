@@ -36,8 +36,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.torch_layers import NatureCNN
 
 import a2d_envs  # noqa: F401
+from a2d_experiments.runner import resolve
 from sb3_a2d import A2D
-from sb3_a2d.experiments.runner import resolve
 from sb3_a2d.zoo import register_zoo_algorithms
 
 ENV = "a2d_envs/TigerDoor-v0"

@@ -1,7 +1,7 @@
 """Time to solve: the training wall-clock after which a gridworld method's stochastic policy first evaluates within
 0.3 of its optimum (the POMDP optimum for the methods that deploy on the image, the MDP optimum for RL (MDP)).
 
-The runs are the experiment runner's (``python -m sb3_a2d.experiments run --suite gridworld``, so every method has
+The runs are the experiment runner's (``python -m a2d_experiments run --suite gridworld``, so every method has
 its zoo entry's settings), with an evaluation after every ``--eval-freq`` interactions of the paper's size (the
 stochastic policy over at most 2000 interactions). Training time leaves the evaluations out (the progress rows'
 ``train_wall_clock_s``); their time is printed apart. AIL's and Pre-Enc's time includes that of the RL (MDP) run
@@ -21,10 +21,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.plots import TOLERANCE, optima
-from sb3_a2d.experiments.runner import RunSpec
-from sb3_a2d.experiments.runner import main as run_main
+from a2d_experiments import storage
+from a2d_experiments.plots import TOLERANCE, optima
+from a2d_experiments.runner import RunSpec
+from a2d_experiments.runner import main as run_main
 
 
 def machine_line() -> str:

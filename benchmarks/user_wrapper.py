@@ -71,8 +71,8 @@ def run_one(method: str, seed: int, budget: int, episodes: int) -> dict:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecExtractDictObs
 
+    from a2d_experiments.provenance import provenance
     from sb3_a2d import A2D
-    from sb3_a2d.experiments.provenance import provenance
 
     th.set_num_threads(1)
     env = make_vec_env(make_env, n_envs=8, seed=seed)
@@ -125,7 +125,7 @@ def main() -> None:
     def key(row: dict) -> tuple:
         return (row["method"], row["seed"], row["budget"], row["provenance"]["git_commit"])
 
-    from sb3_a2d.experiments.provenance import provenance
+    from a2d_experiments.provenance import provenance
 
     commit = provenance()["git_commit"]
     rows = read_rows(args.out)

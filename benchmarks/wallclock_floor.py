@@ -30,10 +30,10 @@ import torch as th
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from torch import nn
 
-import sb3_a2d.experiments.gridworld as gridworld
-import sb3_a2d.experiments.runner as runner
+import a2d_experiments.gridworld as gridworld
+import a2d_experiments.runner as runner
+from a2d_experiments.gridworld import METHODS, RunSpec
 from sb3_a2d.common.torch_layers import SmallCNN
-from sb3_a2d.experiments.gridworld import METHODS, RunSpec
 from sb3_a2d.zoo import load_zoo_config
 
 #: The main figure's methods whose policies read the image, and the ones that do not

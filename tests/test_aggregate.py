@@ -1,4 +1,4 @@
-"""The rliable aggregate of the reports (:mod:`sb3_a2d.experiments.aggregate`), on synthetic run folders whose
+"""The rliable aggregate of the reports (:mod:`a2d_experiments.aggregate`), on synthetic run folders whose
 normalised scores are known."""
 
 import csv
@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.aggregate import TAUS, aggregate, score_matrices, write_aggregate
-from sb3_a2d.experiments.plots import gridworld_normaliser
+from a2d_experiments import storage
+from a2d_experiments.aggregate import TAUS, aggregate, score_matrices, write_aggregate
+from a2d_experiments.plots import gridworld_normaliser
 
 pytest.importorskip("rliable")
 

@@ -511,7 +511,7 @@ def test_zoo_commands_name_existing_entries():
 
 
 def test_runner_commands_name_existing_suites_envs_and_methods():
-    from sb3_a2d.experiments import FAMILIES
+    from a2d_experiments import FAMILIES
 
     checked, wrong = 0, []
     for where, arguments in commands(r"experiments"):

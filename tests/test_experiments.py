@@ -13,17 +13,17 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_a2d.experiments import FAMILIES, storage
-from sb3_a2d.experiments.cli import main
-from sb3_a2d.experiments.cloning import clone_into_policy, clone_privileged_driver, collect_labelled_states
-from sb3_a2d.experiments.evaluation import evaluate_returns
-from sb3_a2d.experiments.families import EXTERNAL, PENDULUM_MIN_RETURN
-from sb3_a2d.experiments.gridworld import main as gridworld_main
-from sb3_a2d.experiments.plots import paper_claim, read_runs
-from sb3_a2d.experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
-from sb3_a2d.experiments.provenance import jsonable
-from sb3_a2d.experiments.report import driving_table, external_table
-from sb3_a2d.experiments.runner import (
+from a2d_experiments import FAMILIES, storage
+from a2d_experiments.cli import main
+from a2d_experiments.cloning import clone_into_policy, clone_privileged_driver, collect_labelled_states
+from a2d_experiments.evaluation import evaluate_returns
+from a2d_experiments.families import EXTERNAL, PENDULUM_MIN_RETURN
+from a2d_experiments.gridworld import main as gridworld_main
+from a2d_experiments.plots import paper_claim, read_runs
+from a2d_experiments.pre_enc import PretrainedStateEncoder, pretrain_state_encoder
+from a2d_experiments.provenance import jsonable
+from a2d_experiments.report import driving_table, external_table
+from a2d_experiments.runner import (
     PROGRESS_COLUMNS,
     RunSpec,
     comparable,
@@ -34,7 +34,7 @@ from sb3_a2d.experiments.runner import (
     run,
     run_parser,
 )
-from sb3_a2d.experiments.summaries import median_first_reaching
+from a2d_experiments.summaries import median_first_reaching
 
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "1600"]
 # A2DTRPO (the gridworlds' A2D and AIL) fits its critics for n_critic_updates epochs
@@ -335,7 +335,7 @@ def _fake_run(out, env, method, seed, final, rows, overrides=(), commit=None, di
 
 
 def test_external_report_table(tmp_path, monkeypatch):
-    monkeypatch.setattr("sb3_a2d.experiments.aggregate.BOOTSTRAP_REPS", 200)  # the aggregate's numbers are exact here
+    monkeypatch.setattr("a2d_experiments.aggregate.BOOTSTRAP_REPS", 200)  # the aggregate's numbers are exact here
     out = tmp_path / "results"
     env = "CartPole-HiddenVelocity"
     for seed, (a2d, ppo) in enumerate([(500.0, 100.0), (400.0, 200.0), (450.0, 150.0)]):
@@ -556,7 +556,7 @@ def test_evaluation_leaves_training_as_it_would_be_without_it(tmp_path):
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
 
-    from sb3_a2d.experiments.evaluation import evaluate_model
+    from a2d_experiments.evaluation import evaluate_model
 
     env = make_vec_env(lambda: gym.make("CartPole-v1"), n_envs=2, seed=0)
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=64, seed=3)
@@ -583,9 +583,9 @@ def test_evaluation_leaves_training_as_it_would_be_without_it(tmp_path):
 
 
 def test_the_runner_module_gives_every_name_and_takes_assignments(monkeypatch):
-    """``sb3_a2d.experiments.runner`` was the whole runner: its names are still there, and a monkeypatch of one (as
+    """``a2d_experiments.runner`` was the whole runner: its names are still there, and a monkeypatch of one (as
     tests and ``benchmarks/wallclock_floor.py`` make) reaches the module whose code uses it."""
-    from sb3_a2d.experiments import evaluation, runner, scheduler, training
+    from a2d_experiments import evaluation, runner, scheduler, training
 
     assert runner.RunSpec is RunSpec and runner.run_all is scheduler.run_all and runner.train is training.train
     assert all(hasattr(runner, name) for name in runner.__all__)

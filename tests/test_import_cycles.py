@@ -15,7 +15,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 #: Import name -> source folder of the packages checked
-PACKAGES = {"sb3_a2d": REPO / "sb3_a2d", "a2d_envs": REPO / "envs"}
+PACKAGES = {"sb3_a2d": REPO / "sb3_a2d", "a2d_envs": REPO / "envs", "a2d_experiments": REPO / "a2d_experiments"}
 
 
 def package_modules(packages: dict[str, Path]) -> dict[str, Path]:
@@ -163,7 +163,7 @@ def test_the_runner_modules_import_the_way_down():
     """The layers of the experiment runner: storage below the formats and checks it writes and reads, the command
     line (``cli``) below no runner module but the facade ``runner``."""
     graph = import_graph(PACKAGES)
-    experiments = "sb3_a2d.experiments."
+    experiments = "a2d_experiments."
     assert experiments + "zoo_logs" not in reachable(graph, experiments + "run_data")
     assert experiments + "storage" not in reachable(graph, experiments + "zoo_logs")
     importing_runner = sorted(name for name, targets in graph.items() if experiments + "runner" in targets)
@@ -182,8 +182,24 @@ def reachable(graph: dict[str, set[str]], start: str) -> set[str]:
 
 @pytest.mark.parametrize("package", ["sb3_a2d", "a2d_envs"])
 def test_importing_the_package_leaves_the_experiment_runner_out(package):
-    """``import sb3_a2d`` (and ``import a2d_envs``) loads no module of ``sb3_a2d.experiments``: the runner, its
+    """``import sb3_a2d`` (and ``import a2d_envs``) loads no module of ``a2d_experiments``: the runner, its
     optional packages and its import time are for those who run experiments."""
-    code = f"import {package}, sys; print(sorted(m for m in sys.modules if m.startswith('sb3_a2d.experiments')))"
+    code = f"import {package}, sys; print(sorted(m for m in sys.modules if m.startswith('a2d_experiments')))"
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, check=True)
     assert result.stdout.strip() == "[]", result.stdout
+
+
+def test_the_library_never_imports_the_research_code():
+    """``sb3_a2d`` and ``a2d_envs`` import nothing of ``a2d_experiments`` (the runner builds on them, not the
+    reverse), anywhere in their modules; the runner's former module says where it went."""
+    graph = import_graph(PACKAGES)
+    upward = {
+        name: sorted(target for target in targets if target.startswith("a2d_experiments"))
+        for name, targets in graph.items()
+        if not name.startswith("a2d_experiments")
+    }
+    assert not any(upward.values()), {name: targets for name, targets in upward.items() if targets}
+    result = subprocess.run(
+        [sys.executable, "-m", "sb3_a2d.experiments", "run"], capture_output=True, text=True, cwd=REPO
+    )
+    assert result.returncode != 0 and "python -m a2d_experiments" in result.stderr, result.stderr

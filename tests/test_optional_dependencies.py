@@ -195,8 +195,8 @@ TINY = ["--env", "TigerDoor", "--methods", "rl_compact", "--budget", "2048"]
 def experiments(monkeypatch):
     """The runner's main with its work (``run_all``) replaced by a stand-in that fails the test."""
     pytest.importorskip("filelock")
-    from sb3_a2d.experiments import runner
-    from sb3_a2d.experiments.cli import main
+    from a2d_experiments import runner
+    from a2d_experiments.cli import main
 
     def run_all(*args):
         raise AssertionError("the runs started")
@@ -211,9 +211,7 @@ def experiments(monkeypatch):
 def test_run_names_the_experiments_extra(monkeypatch, tmp_path, experiments, missing, extra):
     main = experiments
     _without(monkeypatch, missing)
-    with pytest.raises(
-        ImportError, match=rf'python -m sb3_a2d.experiments run needs .*pip install "sb3-a2d\[{extra}\]"'
-    ):
+    with pytest.raises(ImportError, match=rf'python -m a2d_experiments run needs .*pip install "sb3-a2d\[{extra}\]"'):
         main(["run", *TINY, "--out", str(tmp_path)])
     assert not list(tmp_path.iterdir())
 
@@ -234,7 +232,7 @@ def test_run_names_the_packages_of_its_suite_and_backend(monkeypatch, without_hi
 
 
 def test_the_submitit_backend_names_the_experiments_extra(monkeypatch, tmp_path):
-    from sb3_a2d.experiments.backends import SubmititBackend
+    from a2d_experiments.backends import SubmititBackend
 
     _without(monkeypatch, "submitit")
     with pytest.raises(ImportError, match=r'needs submitit, which is not installed\. .* "sb3-a2d\[experiments\]"'):
@@ -243,7 +241,7 @@ def test_the_submitit_backend_names_the_experiments_extra(monkeypatch, tmp_path)
 
 def test_report_names_the_plots_extra(monkeypatch, tmp_path):
     pytest.importorskip("filelock")
-    from sb3_a2d.experiments.cli import main
+    from a2d_experiments.cli import main
 
     _without(monkeypatch, "matplotlib")
     with pytest.raises(ImportError, match=r'report needs matplotlib, .* pip install "sb3-a2d\[plots\]"'):

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 
 import a2d_envs  # noqa: F401  (registers the ids)
-from sb3_a2d.experiments import FAMILIES, runner, storage, training, zoo_logs
-from sb3_a2d.experiments.cli import main
-from sb3_a2d.experiments.families import DRIVING_RETURNS, GRIDWORLD_RETURNS
-from sb3_a2d.experiments.provenance import provenance
-from sb3_a2d.experiments.runner import PROGRESS_COLUMNS, RunSpec, execute, resolve
+from a2d_experiments import FAMILIES, runner, storage, training, zoo_logs
+from a2d_experiments.cli import main
+from a2d_experiments.families import DRIVING_RETURNS, GRIDWORLD_RETURNS
+from a2d_experiments.provenance import provenance
+from a2d_experiments.runner import PROGRESS_COLUMNS, RunSpec, execute, resolve
 
 #: One PPO iteration of 8 envs x 256 steps (as tests/test_runner_faults.py trains its tiny runs)
 TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "--eval-interactions", "800"]
@@ -64,7 +64,7 @@ def write_run(
     spec: RunSpec, final: float = 2.0, rows: list[dict[str, float]] | None = None, commit: bool = False, **result
 ) -> Path:
     """A finished run of ``spec``, as the runner commits it: written in place (``commit=False``: so that data no
-    run can produce can be written too) or through :func:`sb3_a2d.experiments.storage.commit_run`."""
+    run can produce can be written too) or through :func:`a2d_experiments.storage.commit_run`."""
     rows = rows if rows is not None else [progress_row(0, -54.0), progress_row(2048, final)]
     record = {
         "final_trainee_return": final,
@@ -305,7 +305,7 @@ def test_return_bounds_are_the_envs_own():
 
 
 def test_the_report_lists_damaged_runs_and_leaves_them_out(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("sb3_a2d.experiments.aggregate.BOOTSTRAP_REPS", 100)
+    monkeypatch.setattr("a2d_experiments.aggregate.BOOTSTRAP_REPS", 100)
     results = tmp_path / "results"
     write_run(tiger_door(results, 0), final=2.0)
     write_run(tiger_door(results, 1), final=1.75)
@@ -466,7 +466,7 @@ def assert_written_atomically(
 
 
 def test_the_report_and_a_commit_write_every_file_atomically(tmp_path, replaced, monkeypatch):
-    monkeypatch.setattr("sb3_a2d.experiments.aggregate.BOOTSTRAP_REPS", 100)
+    monkeypatch.setattr("a2d_experiments.aggregate.BOOTSTRAP_REPS", 100)
     results = tmp_path / "results"
     folder = write_run(tiger_door(results, 0), commit=True)
     assert {"result.json", "evaluations.npz", "monitor.csv"} <= {path.name for path in folder.iterdir()}
@@ -520,7 +520,7 @@ def test_the_control_report_scores_returns_from_the_random_policy_to_the_oracle(
     ``benchmarks/random_returns.py``'s file) and 1 the oracle's median final return: the table's A2D-versus-baseline
     gap and the aggregate are in those units, and without the file the aggregate is left out, saying why."""
     pytest.importorskip("mujoco")
-    monkeypatch.setattr("sb3_a2d.experiments.aggregate.BOOTSTRAP_REPS", 100)
+    monkeypatch.setattr("a2d_experiments.aggregate.BOOTSTRAP_REPS", 100)
     results = tmp_path / "results"
     finals = {"rl_mdp": (1000.0, 1200.0, 1100.0), "a2d": (500.0, 600.0, 550.0), "ppo_view": (300.0, 400.0, 350.0)}
     for method, returns in finals.items():

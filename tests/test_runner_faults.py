@@ -21,13 +21,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from sb3_a2d.experiments import runner, scheduler, storage
-from sb3_a2d.experiments.backends import InProcessBackend
-from sb3_a2d.experiments.cli import main
-from sb3_a2d.experiments.families import FAMILIES
-from sb3_a2d.experiments.provenance import jsonable
-from sb3_a2d.experiments.report import check_stale
-from sb3_a2d.experiments.runner import RunSpec, execute, expert_fingerprint, expert_ready, plan_runs, resolve, run_all
+from a2d_experiments import runner, scheduler, storage
+from a2d_experiments.backends import InProcessBackend
+from a2d_experiments.cli import main
+from a2d_experiments.families import FAMILIES
+from a2d_experiments.provenance import jsonable
+from a2d_experiments.report import check_stale
+from a2d_experiments.runner import RunSpec, execute, expert_fingerprint, expert_ready, plan_runs, resolve, run_all
 
 REPO = Path(__file__).resolve().parent.parent
 #: One PPO iteration of 8 envs x 256 steps, evaluated before and after it: two progress rows
@@ -292,8 +292,8 @@ def test_result_records_provenance_and_resolved_hyperparameters(finished_run):
 
 
 def test_provenance_outside_a_checkout(monkeypatch):
+    from a2d_experiments import provenance
     from sb3_a2d import __version__
-    from sb3_a2d.experiments import provenance
 
     monkeypatch.setattr(provenance, "_git", lambda *arguments: None)
     provenance.git_state.cache_clear()
@@ -460,7 +460,7 @@ def test_committed_results_name_commits_of_this_history():
 def test_sigkill_of_the_command_kills_its_workers_and_a_rerun_finishes(tmp_path):
     out = tmp_path / "results"
     log = tmp_path / "command.log"
-    argv = [sys.executable, "-m", "sb3_a2d.experiments", "run", "--env", "TigerDoor", "--methods", "rl_compact"]
+    argv = [sys.executable, "-m", "a2d_experiments", "run", "--env", "TigerDoor", "--methods", "rl_compact"]
     # Long enough to be training when it is killed
     argv += [
         "--seeds",
@@ -512,8 +512,8 @@ DRIVER = textwrap.dedent(
     import time
     from pathlib import Path
 
-    from sb3_a2d.experiments import storage
-    from sb3_a2d.experiments.cli import main
+    from a2d_experiments import storage
+    from a2d_experiments.cli import main
 
     marker, when = Path(sys.argv[1]), sys.argv[2]
     commit_folder = storage.commit_folder
@@ -572,7 +572,7 @@ def test_kill_in_the_commit_window(tmp_path, capsys, when):
 @pytest.mark.slow
 def test_two_commands_on_one_folder_train_each_run_once(tmp_path):
     out = tmp_path / "results"
-    argv = [sys.executable, "-m", "sb3_a2d.experiments", "run", "--env", "TigerDoor", "--methods", "ail"]
+    argv = [sys.executable, "-m", "a2d_experiments", "run", "--env", "TigerDoor", "--methods", "ail"]
     argv += ["--out", str(out), *TINY_AIL]
     logs = [tmp_path / f"command_{index}.log" for index in (0, 1)]
     processes = [start(argv, log) for log in logs]

@@ -1,4 +1,4 @@
-"""The ``run`` command's progress bar (:mod:`sb3_a2d.experiments.progress`): it moves while runs train, in this
+"""The ``run`` command's progress bar (:mod:`a2d_experiments.progress`): it moves while runs train, in this
 process (``--workers 1``), in local workers and in jobs whose reports cannot reach the command (submitit's, read
 through their progress files), and it counts runs done out of the command's runs and interactions done out of
 theirs."""
@@ -14,13 +14,13 @@ from typing import ClassVar
 import pytest
 import torch as th
 
-from sb3_a2d.experiments import scheduler, storage
-from sb3_a2d.experiments.backends import LocalProcessBackend, report_progress
-from sb3_a2d.experiments.cli import main
-from sb3_a2d.experiments.planning import RunSpec
-from sb3_a2d.experiments.progress import RunsProgress
-from sb3_a2d.experiments.scheduler import run_all
-from sb3_a2d.experiments.training import Outcome
+from a2d_experiments import scheduler, storage
+from a2d_experiments.backends import LocalProcessBackend, report_progress
+from a2d_experiments.cli import main
+from a2d_experiments.planning import RunSpec
+from a2d_experiments.progress import RunsProgress
+from a2d_experiments.scheduler import run_all
+from a2d_experiments.training import Outcome
 
 
 @pytest.fixture(autouse=True)

@@ -16,10 +16,10 @@ from pathlib import Path
 import pytest
 import torch as th
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.backends import make_backend
-from sb3_a2d.experiments.cli import main
-from sb3_a2d.experiments.runner import RunSpec, run_parser
+from a2d_experiments import storage
+from a2d_experiments.backends import make_backend
+from a2d_experiments.cli import main
+from a2d_experiments.runner import RunSpec, run_parser
 
 pytest.importorskip("submitit")
 
@@ -89,7 +89,7 @@ import json, os, signal, sys, time
 handler = signal.SIG_IGN if sys.argv[1] == "sigint ignored" else signal.default_int_handler
 signal.signal(signal.SIGINT, handler)
 
-from sb3_a2d.experiments.backends import SubmititBackend
+from a2d_experiments.backends import SubmititBackend
 
 backend = SubmititBackend(sys.argv[2], workers=1, cluster="local")
 start = time.monotonic()
@@ -144,7 +144,7 @@ SUITE_RUNS = ("rl_mdp", "ail", "rl_compact")
 
 def _run_command(shared: Path) -> list[str]:
     """The recipe's command: results and job files on the shared filesystem, a job per run."""
-    return [sys.executable, "-m", "sb3_a2d.experiments", "run", *SUITE, "--workers", "2",
+    return [sys.executable, "-m", "a2d_experiments", "run", *SUITE, "--workers", "2",
             "--out", str(shared / "results"), "--backend", "submitit", "--submitit-cluster", "local",
             "--submitit-folder", str(shared / "jobs"), "--timeout-min", "10"]  # fmt: skip
 

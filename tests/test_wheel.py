@@ -22,10 +22,10 @@ COMMANDS = [
     ["sb3_a2d.record_video", "--help"],
     ["sb3_a2d.push_to_hub", "--help"],
     ["sb3_a2d.load_from_hub", "--help"],
-    ["sb3_a2d.experiments", "--help"],
-    ["sb3_a2d.experiments", "run", "--help"],
-    ["sb3_a2d.experiments", "report", "--help"],
-    ["sb3_a2d.experiments", "zoo-view", "--help"],
+    ["a2d_experiments", "--help"],
+    ["a2d_experiments", "run", "--help"],
+    ["a2d_experiments", "report", "--help"],
+    ["a2d_experiments", "zoo-view", "--help"],
 ]
 
 
@@ -45,7 +45,7 @@ def installed(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("wheel")
     # A copy of the sources pip packs (so that the build's own folders are not written into the repository)
     source = root / "source"
-    for name in ("sb3_a2d", "envs", "zoo_configs"):
+    for name in ("sb3_a2d", "envs", "a2d_experiments", "zoo_configs"):
         shutil.copytree(REPO / name, source / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("setup.py", "pyproject.toml", "README.md", "LICENSE"):
         shutil.copy(REPO / name, source / name)
@@ -66,7 +66,7 @@ def installed(tmp_path_factory) -> Path:
 
 @pytest.mark.slow
 def test_the_wheel_has_every_package_and_imports_from_itself(installed, tmp_path):
-    code = "import sb3_a2d, a2d_envs, sb3_a2d.experiments, sb3_a2d.zoo; print(sb3_a2d.__file__, a2d_envs.__file__)"
+    code = "import sb3_a2d, a2d_envs, a2d_experiments, sb3_a2d.zoo; print(sb3_a2d.__file__, a2d_envs.__file__)"
     printed = _run([str(installed), "-c", code], cwd=tmp_path).stdout.split()
     venv = installed.parent.parent
     assert all(Path(path).is_relative_to(venv) for path in printed), printed

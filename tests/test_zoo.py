@@ -29,9 +29,9 @@ from stable_baselines3.common.utils import ConstantSchedule
 from stable_baselines3.common.vec_env import VecNormalize
 
 import a2d_envs
+from a2d_experiments.families import CONTROL, MEMORY, MEMORY_DRIVING, POPGYM
 from sb3_a2d import A2D, A2DTRPO, GPO, AsymmetricPPO, RecurrentA2D, RecurrentGPO
 from sb3_a2d.common.torch_layers import SmallCNNCombinedExtractor
-from sb3_a2d.experiments.families import CONTROL, MEMORY, MEMORY_DRIVING, POPGYM
 from sb3_a2d.zoo import (
     ZOO_ALGORITHMS,
     config_folder,

@@ -1,4 +1,4 @@
-"""The runner's runs as rl-zoo's plots and TensorBoard read them (:mod:`sb3_a2d.experiments.zoo_logs`), on
+"""The runner's runs as rl-zoo's plots and TensorBoard read them (:mod:`a2d_experiments.zoo_logs`), on
 synthetic run folders: each reader is run on what the package writes."""
 
 import csv
@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.cli import main as experiments_main
-from sb3_a2d.experiments.zoo_logs import (
+from a2d_experiments import storage
+from a2d_experiments.cli import main as experiments_main
+from a2d_experiments.zoo_logs import (
     EVALUATIONS_FILE,
     MONITOR_FILE,
     write_evaluations,

@@ -1,6 +1,6 @@
 """Figures and the results table of the gridworld reproduction, in the paper's style.
 
-    python -m sb3_a2d.experiments report --suite gridworld --results results/gridworld --out results/gridworld/report
+    python -m a2d_experiments report --suite gridworld --results results/gridworld --out results/gridworld/report
 
 Reward is normalised as in the paper (the MDP optimum sits at -1), on a symlog axis, as the median and 25-75 %
 band over seeds; AIL and Pre-Enc curves start at the interactions their expert (and encoder data) cost.
@@ -15,10 +15,10 @@ import gymnasium as gym
 import numpy as np
 
 import a2d_envs  # noqa: F401  (registers the ids)
-from sb3_a2d.experiments.families import GRIDWORLD
-from sb3_a2d.experiments.storage import atomic_path, atomic_write
-from sb3_a2d.experiments.storage import read_runs as read_run_list
-from sb3_a2d.experiments.summaries import (
+from a2d_experiments.families import GRIDWORLD
+from a2d_experiments.storage import atomic_path, atomic_write
+from a2d_experiments.storage import read_runs as read_run_list
+from a2d_experiments.summaries import (
     curves,
     first_reaching,
     format_interactions,
@@ -29,7 +29,7 @@ from sb3_a2d.experiments.summaries import (
 
 ENVS = {name: env.env_id for name, env in GRIDWORLD.envs.items()}
 METHODS = GRIDWORLD.methods
-#: ``(env, method folder) -> [run, ...]``, each run as :func:`sb3_a2d.experiments.storage.read_runs` gives it
+#: ``(env, method folder) -> [run, ...]``, each run as :func:`a2d_experiments.storage.read_runs` gives it
 Runs = dict[tuple[str, str], list[dict[str, Any]]]
 
 #: What the paper reports, per method (Fig. 3 and its text; appendix B for Tiger Door 1-3)
@@ -167,7 +167,7 @@ def plot_env(env: str, runs: Runs, out: Path) -> Path:
 def table(runs: Runs) -> str:
     """The results table: per (env, method folder), final returns against the paper's, how many seeds reached
     the optimum and when, wall-clock per run, and how many runs are stale."""
-    # Markdown tables are written by hand (why: sb3_a2d.experiments.summaries)
+    # Markdown tables are written by hand (why: a2d_experiments.summaries)
     lines = [
         "| env | method | final return, median [25 %, 75 %] | per seed | paper | final return ≥ optimum − 0.3 | "
         "reached it at some evaluation | interactions to first reach it, median (a seed that never does counts as "
@@ -217,10 +217,10 @@ def write_report(runs: Runs, out: Path, command: str, damaged: Sequence[str] = (
     :param runs: The runs, grouped (:func:`group_runs`); a run with a non-empty ``stale`` list is marked
     :param out: Folder of the report
     :param command: The command that wrote it, quoted in the table's header
-    :param damaged: The lines that list the damaged runs left out (:func:`sb3_a2d.experiments.summaries.damaged_lines`)
+    :param damaged: The lines that list the damaged runs left out (:func:`a2d_experiments.summaries.damaged_lines`)
     :return: the files written
     """
-    from sb3_a2d.experiments.aggregate import write_aggregate
+    from a2d_experiments.aggregate import write_aggregate
 
     envs = sorted({env for env, _ in runs})
     figures = [plot_env(env, runs, out) for env in envs]

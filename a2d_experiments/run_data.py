@@ -1,6 +1,6 @@
 """What a run's files hold, and the checks that they are what the runner writes.
 
-A run folder (:mod:`sb3_a2d.experiments.storage`) holds ``progress.csv``, one row per evaluation
+A run folder (:mod:`a2d_experiments.storage`) holds ``progress.csv``, one row per evaluation
 (:data:`PROGRESS_COLUMNS`), and ``result.json``, which records the row count and SHA-256 of that progress
 (:func:`file_digest`). A finished run is read back only after :func:`check_run` has found its files to be what the
 runner writes: ``result.json`` a JSON object, ``progress.csv`` present, the one ``result.json`` records, parseable
@@ -279,7 +279,7 @@ def check_result(result: dict[str, Any], bounds: tuple[float, float] | None, env
 
 def _bounds(folder: Path, result: dict[str, Any] | None) -> tuple[str, tuple[float, float] | None]:
     """The env of a run folder (``<env>/<method>/seed_<n>``) and the returns its episodes can have."""
-    from sb3_a2d.experiments.families import possible_returns
+    from a2d_experiments.families import possible_returns
 
     env = folder.parent.parent.name
     spec = result.get("spec") if result else None

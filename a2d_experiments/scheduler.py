@@ -5,7 +5,7 @@ Its steps, in order: damaged finished runs are moved aside (:func:`set_aside_dam
 finished ones are checked against the command's (:func:`check_finished_settings`); what is left to do becomes a
 list of tasks (:func:`plan_tasks`: the unfinished runs, and the finished RL (MDP) runs whose expert an unfinished
 run needs and is gone); and :class:`Schedule` hands the tasks out and collects them, with the progress bar
-(:mod:`sb3_a2d.experiments.progress`).
+(:mod:`a2d_experiments.progress`).
 """
 
 import time
@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.backends import Backend, make_backend
-from sb3_a2d.experiments.experts import expert_ready
-from sb3_a2d.experiments.planning import RunSpec
-from sb3_a2d.experiments.progress import RunsProgress
-from sb3_a2d.experiments.training import execute, set_aside_if_damaged
+from a2d_experiments import storage
+from a2d_experiments.backends import Backend, make_backend
+from a2d_experiments.experts import expert_ready
+from a2d_experiments.planning import RunSpec
+from a2d_experiments.progress import RunsProgress
+from a2d_experiments.training import execute, set_aside_if_damaged
 
 #: Seconds between two looks of the scheduler at its runs
 POLL_SECONDS = 0.2
@@ -45,7 +45,7 @@ class Task:
 
 def set_aside_damaged_runs(specs: list[RunSpec]) -> int:
     """Move every damaged finished run of ``specs`` aside, under its lock, saying so (a run that another command
-    holds is left to it: it checks the run under the lock as :func:`sb3_a2d.experiments.training.execute` does).
+    holds is left to it: it checks the run under the lock as :func:`a2d_experiments.training.execute` does).
 
     :return: how many were moved aside
     """
@@ -238,7 +238,7 @@ def run_all(specs: list[RunSpec], workers: int = 1, backend: Backend | None = No
 
     :param specs: The runs, in order
     :param workers: Runs at once (1: in this process)
-    :param backend: Where they run (default: :func:`sb3_a2d.experiments.backends.make_backend`)
+    :param backend: Where they run (default: :func:`a2d_experiments.backends.make_backend`)
     :return: counts of ``trained``, ``skipped`` (finished before), ``finished_elsewhere`` (by another command
         meanwhile), ``experts`` (remade), ``damaged`` (finished runs moved aside, to be trained again),
         ``seconds`` (wall-clock)

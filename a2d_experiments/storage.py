@@ -16,8 +16,8 @@ at any moment leaves either a finished run or a ``.partial`` folder that the nex
 written through :func:`atomic_path` (to a temporary file beside it, then renamed onto it), so a write cut short
 leaves the file that was there before.
 
-A finished run is read back only after :func:`sb3_a2d.experiments.run_data.check_run` has found its files to be
-what the runner writes (:mod:`sb3_a2d.experiments.run_data`, whose names this module also gives); a run that is not
+A finished run is read back only after :func:`a2d_experiments.run_data.check_run` has found its files to be
+what the runner writes (:mod:`a2d_experiments.run_data`, whose names this module also gives); a run that is not
 is *damaged*: the report lists it instead of drawing it, and the runner moves it aside and trains it again.
 """
 
@@ -36,9 +36,8 @@ from typing import IO, Any
 
 from filelock import FileLock, Timeout
 
-from sb3_a2d.common.save_util import atomic_path, fsync_file, fsync_folder
-from sb3_a2d.experiments import zoo_logs
-from sb3_a2d.experiments.run_data import (  # noqa: F401  (the names of a run's files and checks, given here too)
+from a2d_experiments import zoo_logs
+from a2d_experiments.run_data import (  # noqa: F401  (the names of a run's files and checks, given here too)
     COUNT_COLUMNS,
     GROWING_COLUMNS,
     PROGRESS_COLUMNS,
@@ -54,6 +53,7 @@ from sb3_a2d.experiments.run_data import (  # noqa: F401  (the names of a run's 
     progress_rows,
     read_result,
 )
+from sb3_a2d.common.save_util import atomic_path, fsync_file, fsync_folder
 
 EXPERT_FILES = ("expert.zip", "expert.json")
 PARTIAL_SUFFIX = ".partial"

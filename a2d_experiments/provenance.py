@@ -16,7 +16,7 @@ from typing import Any
 DISTRIBUTIONS = ("torch", "stable-baselines3", "sb3-contrib", "rl-zoo3", "gymnasium", "numpy", "sb3-a2d")
 #: Paths of a checkout whose changes make its code differ from the commit (the results root is left out: runs
 #: write into it)
-CODE_PATHS = ("sb3_a2d", "envs", "zoo_configs", "setup.py")
+CODE_PATHS = ("sb3_a2d", "envs", "a2d_experiments", "zoo_configs", "setup.py")
 
 
 def _git(root: Path, *arguments: str) -> str | None:
@@ -38,7 +38,9 @@ def git_state() -> dict[str, Any]:
     :return: ``{"git_commit": sha or None, "git_dirty": bool or None}``; both ``None`` where the package is not
         imported from a git checkout (an installed wheel, say): the package version then tells the code apart
     """
-    package = Path(__file__).resolve().parent.parent
+    import sb3_a2d
+
+    package = Path(sb3_a2d.__file__).resolve().parent
     top = _git(package, "rev-parse", "--show-toplevel")
     if top is None:
         return {"git_commit": None, "git_dirty": None}

@@ -1,9 +1,9 @@
 """The command line of the experiment runner.
 
-    python -m sb3_a2d.experiments run --suite gridworld|driving|external --env ... --methods ... --seeds N \\
+    python -m a2d_experiments run --suite gridworld|driving|external --env ... --methods ... --seeds N \\
         --budget ... --workers W --out results/<suite>
-    python -m sb3_a2d.experiments report --suite ... --results results/<suite> --out results/<suite>/report
-    python -m sb3_a2d.experiments zoo-view --results results/<suite> --out <folder>
+    python -m a2d_experiments report --suite ... --results results/<suite> --out results/<suite>/report
+    python -m a2d_experiments zoo-view --results results/<suite> --out <folder>
 
 ``run --help``, ``report --help`` and ``zoo-view --help`` list every option.
 
@@ -12,7 +12,7 @@ Before a command starts its work, it checks that the optional packages it needs 
 the ``pip install "sb3-a2d[<extra>]"`` that brings them.
 
 The ``run`` command's options are here (:func:`run_parser`); those of ``report`` and ``zoo-view`` are in
-:mod:`sb3_a2d.experiments.report` and :mod:`sb3_a2d.experiments.zoo_view`.
+:mod:`a2d_experiments.report` and :mod:`a2d_experiments.zoo_view`.
 """
 
 import argparse
@@ -25,25 +25,25 @@ from typing import TYPE_CHECKING, Any
 from a2d_envs.optional import require
 
 if TYPE_CHECKING:
-    from sb3_a2d.experiments.backends import Backend
+    from a2d_experiments.backends import Backend
 
 #: What ``run --help`` says first
 RUN_DESCRIPTION = (
     "The experiment runner: every (env, method, seed) run of a comparison, resumable, in parallel, crash-safe.\n"
     """
-    python -m sb3_a2d.experiments run --suite gridworld --env TigerDoor FrozenLake --methods main --seeds 5 \\
+    python -m a2d_experiments run --suite gridworld --env TigerDoor FrozenLake --methods main --seeds 5 \\
         --budget 400000 --workers 2 --out results/gridworld
 
 Each run trains in ``<out>/<env>/<method>/seed_<n>.partial/`` and is committed, progress and result together,
-by renaming that folder to ``seed_<n>/`` (see :mod:`sb3_a2d.experiments.storage`). A run holds a lock while it
+by renaming that folder to ``seed_<n>/`` (see :mod:`a2d_experiments.storage`). A run holds a lock while it
 trains, and checks again under the lock that no other command has finished it, so two commands on one ``--out``
 share its runs: each run is trained once, and each command returns once all of its runs are finished. A killed
-command leaves no process behind (:mod:`sb3_a2d.experiments.backends`) and its unfinished runs are redone from
-scratch by the next one. A finished run whose files are damaged (:func:`sb3_a2d.experiments.storage.check_run`)
+command leaves no process behind (:mod:`a2d_experiments.backends`) and its unfinished runs are redone from
+scratch by the next one. A finished run whose files are damaged (:func:`a2d_experiments.storage.check_run`)
 counts as unfinished: the next command moves it aside, says so, and trains it again.
 
 Hyperparameters come from the package's rl-zoo files (``zoo_configs/<algo>.yml``, the entries
-``python -m sb3_a2d.train`` uses), with what makes each method that method (:mod:`sb3_a2d.experiments.families`)
+``python -m sb3_a2d.train`` uses), with what makes each method that method (:mod:`a2d_experiments.families`)
 and the ``--set key=value`` overrides on top (which also name the run folder). Every ``result.json`` records the
 hyperparameters the model was built with, the code's commit and the package versions.
 """
@@ -58,11 +58,11 @@ COMMAND_PACKAGES: dict[str, tuple[tuple[str, str], ...]] = {
 }
 
 USAGE = (
-    "usage: python -m sb3_a2d.experiments {run,report,zoo-view} [options]\n"
+    "usage: python -m a2d_experiments {run,report,zoo-view} [options]\n"
     "  run       train every (env, method, seed) run of a suite that is not finished yet\n"
     "  report    tables and curves of a suite's finished runs\n"
     "  zoo-view  the finished runs as rl-zoo log folders, for rl_zoo3.plots\n"
-    "Options: python -m sb3_a2d.experiments run --help (or report --help, zoo-view --help)"
+    "Options: python -m a2d_experiments run --help (or report --help, zoo-view --help)"
 )
 
 
@@ -70,7 +70,7 @@ def main(argv: Sequence[str] | None = None) -> Any:
     """Dispatch ``run``, ``report`` and ``zoo-view``.
 
     :param argv: The arguments (default: ``sys.argv[1:]``)
-    :return: what the command returns: ``run`` the counts of :func:`sb3_a2d.experiments.scheduler.run_all`,
+    :return: what the command returns: ``run`` the counts of :func:`a2d_experiments.scheduler.run_all`,
         ``report`` the files it wrote, ``zoo-view`` the run folders it laid out
     """
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -83,12 +83,19 @@ def main(argv: Sequence[str] | None = None) -> Any:
     if argv[0] == "run":
         return run_main(argv[1:])
     if argv[0] == "zoo-view":
-        from sb3_a2d.experiments.zoo_view import main as zoo_view_main
+        from a2d_experiments.zoo_view import main as zoo_view_main
 
         return zoo_view_main(argv[1:])
-    from sb3_a2d.experiments.report import main as report_main
+    from a2d_experiments.report import main as report_main
 
     return report_main(argv[1:])
+
+
+def console_main() -> None:
+    """The ``sb3-a2d-experiments`` console script: :func:`main` on ``sys.argv[1:]``, its return value left out
+    (a console script hands what its function returns to ``sys.exit``, which reads anything but ``None`` or 0 as
+    a failure); a failed command still exits non-zero through ``SystemExit``."""
+    main()
 
 
 def require_packages(command: str, argv: Sequence[str]) -> None:
@@ -104,12 +111,12 @@ def require_packages(command: str, argv: Sequence[str]) -> None:
     if "-h" in argv or "--help" in argv:
         return  # the help needs none of them
     for module, extra in COMMAND_PACKAGES[command]:
-        require(module, extra, f"python -m sb3_a2d.experiments {command}")
+        require(module, extra, f"python -m a2d_experiments {command}")
     if command != "run":
         return
     import a2d_envs
-    from sb3_a2d.experiments.backends import SUBMITIT_PURPOSE
-    from sb3_a2d.experiments.families import FAMILIES
+    from a2d_experiments.backends import SUBMITIT_PURPOSE
+    from a2d_experiments.families import FAMILIES
 
     args = run_parser().parse_args(list(argv))
     family = FAMILIES[args.suite]
@@ -142,10 +149,10 @@ def _bounded_int(minimum: int, fix: str) -> Any:
 
 def run_parser() -> argparse.ArgumentParser:
     """The ``run`` command's arguments (defaults of ``None`` are the family's)."""
-    from sb3_a2d.experiments.families import FAMILIES
+    from a2d_experiments.families import FAMILIES
 
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_a2d.experiments run",
+        prog="python -m a2d_experiments run",
         description=RUN_DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -237,7 +244,7 @@ def run_parser() -> argparse.ArgumentParser:
 
 def backend_of(args: argparse.Namespace, out: str) -> "Backend":
     """The backend ``--backend`` and its options ask for."""
-    from sb3_a2d.experiments.backends import make_backend
+    from a2d_experiments.backends import make_backend
 
     if args.backend == "local":
         return make_backend(args.workers)
@@ -256,9 +263,9 @@ def backend_of(args: argparse.Namespace, out: str) -> "Backend":
 
 
 def run_main(argv: Sequence[str] | None = None) -> Counter:
-    """``python -m sb3_a2d.experiments run ...``: plan the runs and run them."""
-    from sb3_a2d.experiments import scheduler
-    from sb3_a2d.experiments.planning import plan_runs
+    """``python -m a2d_experiments run ...``: plan the runs and run them."""
+    from a2d_experiments import scheduler
+    from a2d_experiments.planning import plan_runs
 
     args = run_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     specs = plan_runs(args)

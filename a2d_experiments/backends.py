@@ -273,7 +273,7 @@ class SubmititBackend:
         submitit = require("submitit", "experiments", SUBMITIT_PURPOSE)
         self.workers = workers
         self.executor = submitit.AutoExecutor(folder=folder, cluster=cluster)
-        # One torch thread per run, as the local workers have (see sb3_a2d.experiments.training.train)
+        # One torch thread per run, as the local workers have (see a2d_experiments.training.train)
         self.executor.update_parameters(**{"cpus_per_task": 1, "timeout_min": 24 * 60, **parameters})
         self._jobs: list[Any] = []
 

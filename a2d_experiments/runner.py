@@ -1,21 +1,21 @@
 """The experiment runner's names in one place: every (env, method, seed) run of a comparison, resumable, in
-parallel, crash-safe (``python -m sb3_a2d.experiments run``: :mod:`sb3_a2d.experiments.cli`).
+parallel, crash-safe (``python -m a2d_experiments run``: :mod:`a2d_experiments.cli`).
 
 Each job has its module:
 
-- :mod:`~sb3_a2d.experiments.planning`: what runs exist (:class:`RunSpec`, :func:`plan_runs`), their settings and
+- :mod:`~a2d_experiments.planning`: what runs exist (:class:`RunSpec`, :func:`plan_runs`), their settings and
   budgets (:func:`default_budget`);
-- :mod:`~sb3_a2d.experiments.hyperparams`: the hyperparameters a run is built with (:func:`resolve`) and how a
+- :mod:`~a2d_experiments.hyperparams`: the hyperparameters a run is built with (:func:`resolve`) and how a
   recorded result compares with today's (:func:`comparable`);
-- :mod:`~sb3_a2d.experiments.experts`: the RL (MDP) expert that AIL and Pre-Enc start from;
-- :mod:`~sb3_a2d.experiments.training`: running one run in its attempt folder and committing it (:func:`train`,
+- :mod:`~a2d_experiments.experts`: the RL (MDP) expert that AIL and Pre-Enc start from;
+- :mod:`~a2d_experiments.training`: running one run in its attempt folder and committing it (:func:`train`,
   :func:`execute`, :func:`run`);
-- :mod:`~sb3_a2d.experiments.evaluation`: the evaluation loop, each progress row and the final evaluation;
-- :mod:`~sb3_a2d.experiments.scheduler`: running many (:func:`run_all`), with the progress bar of
-  :mod:`~sb3_a2d.experiments.progress`, on a backend of :mod:`~sb3_a2d.experiments.backends`;
-- :mod:`~sb3_a2d.experiments.storage` and :mod:`~sb3_a2d.experiments.run_data`: run folders, locks, atomic files,
+- :mod:`~a2d_experiments.evaluation`: the evaluation loop, each progress row and the final evaluation;
+- :mod:`~a2d_experiments.scheduler`: running many (:func:`run_all`), with the progress bar of
+  :mod:`~a2d_experiments.progress`, on a backend of :mod:`~a2d_experiments.backends`;
+- :mod:`~a2d_experiments.storage` and :mod:`~a2d_experiments.run_data`: run folders, locks, atomic files,
   and the checks that a run's files are what the runner writes;
-- :mod:`~sb3_a2d.experiments.cli`: the command line (:func:`run_parser`, :func:`main`).
+- :mod:`~a2d_experiments.cli`: the command line (:func:`run_parser`, :func:`main`).
 
 This module was the whole runner once; scripts and tests import its names from here and assign them (a monkeypatch
 of ``runner.train``, say). An assignment to one of its names here is made in every module above that holds the
@@ -26,13 +26,13 @@ import sys
 import types
 from typing import Any
 
-from sb3_a2d.experiments import cli, evaluation, experts, hyperparams, planning, scheduler, storage, training
-from sb3_a2d.experiments.backends import Backend, make_backend, report_progress
-from sb3_a2d.experiments.cli import backend_of, run_parser
-from sb3_a2d.experiments.cli import run_main as main
-from sb3_a2d.experiments.evaluation import evaluate_model, final_evaluation
-from sb3_a2d.experiments.experts import expert_fingerprint, expert_ready, remove_stale_expert
-from sb3_a2d.experiments.hyperparams import (
+from a2d_experiments import cli, evaluation, experts, hyperparams, planning, scheduler, storage, training
+from a2d_experiments.backends import Backend, make_backend, report_progress
+from a2d_experiments.cli import backend_of, run_parser
+from a2d_experiments.cli import run_main as main
+from a2d_experiments.evaluation import evaluate_model, final_evaluation
+from a2d_experiments.experts import expert_fingerprint, expert_ready, remove_stale_expert
+from a2d_experiments.hyperparams import (
     Resolved,
     check_overrides,
     comparable,
@@ -45,10 +45,10 @@ from sb3_a2d.experiments.hyperparams import (
     policy_defaults,
     resolve,
 )
-from sb3_a2d.experiments.planning import DEVICE, RunSpec, default_budget, parse_overrides, plan_runs
-from sb3_a2d.experiments.run_data import PROGRESS_COLUMNS
-from sb3_a2d.experiments.scheduler import BUSY_RETRY_SECONDS, POLL_SECONDS, run_all
-from sb3_a2d.experiments.training import (
+from a2d_experiments.planning import DEVICE, RunSpec, default_budget, parse_overrides, plan_runs
+from a2d_experiments.run_data import PROGRESS_COLUMNS
+from a2d_experiments.scheduler import BUSY_RETRY_SECONDS, POLL_SECONDS, run_all
+from a2d_experiments.training import (
     EVAL_N_ENVS,
     Outcome,
     RunEvalCallback,

@@ -12,7 +12,7 @@ import torch as th
 from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
 if TYPE_CHECKING:
-    from sb3_a2d.experiments.planning import RunSpec
+    from a2d_experiments.planning import RunSpec
 
 #: SB3's ``predict(observation, state, episode_start, deterministic) -> (actions, state)`` on a batch of VecEnv
 #: observations (``model.predict``, ``policy.predict``): a recurrent policy gets its state back and the episode
@@ -173,14 +173,14 @@ def final_evaluation(
 
     :param frame_stack: The frames the run's envs stack (its zoo config's ``frame_stack``), for the driving
         scenario's own evaluation env
-    :return: the final row (as :func:`sb3_a2d.experiments.evaluation.evaluate_model` gives it) and extra entries
+    :return: the final row (as :func:`a2d_experiments.evaluation.evaluate_model` gives it) and extra entries
     """
     from sb3_a2d import A2DAlgorithm
 
     family = spec.family
     if family.final_evaluation != "driving":
         return evaluate_model(model, eval_env, spec.final_eval_episodes, None, family.balanced_eval), {}
-    from sb3_a2d.experiments.driving import evaluate_driving
+    from a2d_experiments.driving import evaluate_driving
 
     env_id = family.envs[spec.env].env_id
     keys, _ = family.method_settings(spec.method, spec.env)

@@ -1,7 +1,7 @@
 """The gridworld suite under its former command line, kept as an alias of the experiment runner:
 
-    python -m sb3_a2d.experiments.gridworld ...       = python -m sb3_a2d.experiments run --suite gridworld ...
-    python -m sb3_a2d.experiments.gridworld plot ...  = python -m sb3_a2d.experiments report --suite gridworld ...
+    python -m a2d_experiments.gridworld ...       = python -m a2d_experiments run --suite gridworld ...
+    python -m a2d_experiments.gridworld plot ...  = python -m a2d_experiments report --suite gridworld ...
 
 The names scripts import from here (``ENVS``, ``METHODS``, ``RunSpec``, ``run``, ...) are the runner's, for the
 gridworld family.
@@ -10,13 +10,13 @@ gridworld family.
 import sys
 from collections.abc import Sequence
 
-from sb3_a2d.experiments.evaluation import evaluate_model
-from sb3_a2d.experiments.families import GRIDWORLD
-from sb3_a2d.experiments.planning import RunSpec, parse_overrides, plan_runs
-from sb3_a2d.experiments.run_data import PROGRESS_COLUMNS
-from sb3_a2d.experiments.scheduler import run_all
-from sb3_a2d.experiments.storage import locked
-from sb3_a2d.experiments.training import run
+from a2d_experiments.evaluation import evaluate_model
+from a2d_experiments.families import GRIDWORLD
+from a2d_experiments.planning import RunSpec, parse_overrides, plan_runs
+from a2d_experiments.run_data import PROGRESS_COLUMNS
+from a2d_experiments.scheduler import run_all
+from a2d_experiments.storage import locked
+from a2d_experiments.training import run
 
 #: Gridworld short names (``--env``) and their Gymnasium ids
 ENVS = {name: env.env_id for name, env in GRIDWORLD.envs.items()}
@@ -46,7 +46,7 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     :param argv: The arguments (default: ``sys.argv[1:]``)
     """
-    from sb3_a2d.experiments.cli import main as cli_main
+    from a2d_experiments.cli import main as cli_main
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "plot":

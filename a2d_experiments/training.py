@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.backends import report_progress
-from sb3_a2d.experiments.evaluation import evaluate_model, final_evaluation
-from sb3_a2d.experiments.experts import expert_ready, remove_stale_expert, save_expert
-from sb3_a2d.experiments.hyperparams import Resolved, resolve
-from sb3_a2d.experiments.planning import RunSpec, default_budget
-from sb3_a2d.experiments.provenance import jsonable, provenance
+from a2d_experiments import storage
+from a2d_experiments.backends import report_progress
+from a2d_experiments.evaluation import evaluate_model, final_evaluation
+from a2d_experiments.experts import expert_ready, remove_stale_expert, save_expert
+from a2d_experiments.hyperparams import Resolved, resolve
+from a2d_experiments.planning import RunSpec, default_budget
+from a2d_experiments.provenance import jsonable, provenance
 
 #: Evaluation envs of a run (seeded ``10_000 + seed``, apart from the training envs)
 EVAL_N_ENVS = 16
@@ -165,7 +165,7 @@ def build_model(
         offset += samples
         policy_kwargs = dict(resolved.hyperparams.get("policy_kwargs") or {})
         policy_kwargs.update(
-            features_extractor_class="sb3_a2d.experiments.pre_enc.PretrainedStateEncoder",
+            features_extractor_class="a2d_experiments.pre_enc.PretrainedStateEncoder",
             features_extractor_kwargs={
                 "encoder_path": str(pretrained),
                 "state_dim": env.observation_space["state"].shape[0],
@@ -175,8 +175,8 @@ def build_model(
         )
         run_arguments["policy_kwargs"] = policy_kwargs
     if method.expert == "privileged_driver":
-        from sb3_a2d.experiments.cloning import clone_privileged_driver
-        from sb3_a2d.experiments.driving import evaluate_driving
+        from a2d_experiments.cloning import clone_privileged_driver
+        from a2d_experiments.driving import evaluate_driving
 
         start = time.perf_counter()
         expert, accuracy, samples = clone_privileged_driver(config.env_id, spec.seed)
@@ -216,7 +216,7 @@ def pretrain_encoder(spec: RunSpec, config: Any, env: Any, partial: Path) -> tup
     from stable_baselines3 import PPO
     from stable_baselines3.common.preprocessing import is_image_space
 
-    from sb3_a2d.experiments.pre_enc import collect_expert_data, pretrain_state_encoder
+    from a2d_experiments.pre_enc import collect_expert_data, pretrain_state_encoder
 
     expert = PPO.load(spec.expert_folder / "expert.zip", device=spec.device)
 
@@ -247,7 +247,7 @@ def train(spec: RunSpec, expert_only: bool = False) -> dict[str, Any]:
     """
     import torch as th
 
-    from sb3_a2d.experiments.provenance import git_state
+    from a2d_experiments.provenance import git_state
 
     th.set_num_threads(1)
     git_state()  # the commit of the code this process imported, before a later commit can move it
@@ -307,7 +307,7 @@ class Outcome:
 
 
 def set_aside_if_damaged(spec: RunSpec) -> bool:
-    """Move the finished run of ``spec`` aside (:func:`sb3_a2d.experiments.storage.set_aside`) if its files are
+    """Move the finished run of ``spec`` aside (:func:`a2d_experiments.storage.set_aside`) if its files are
     damaged, printing what is wrong and where it went, so that it is trained again. Call under the run's lock.
 
     :return: whether it was damaged (and is now unfinished)

@@ -3,7 +3,7 @@
     runs 1/4 done:  40%|████      | 3276/8192 interactions [00:12<00:18, done TigerDoor/rl_mdp/seed 0]
 
 A run's interactions come from three sources, whichever is furthest: the reports its training sends after each
-rollout (:func:`sb3_a2d.experiments.backends.report_progress`; they reach the command from this process and from
+rollout (:func:`a2d_experiments.backends.report_progress`; they reach the command from this process and from
 local workers), the ``own_interactions`` of its attempt's ``progress.csv`` (read for submitit's jobs, whose
 reports cannot reach the command: the bar then moves at each evaluation), and its end (its whole budget, however
 it ended: trained here, or finished by another command). A run never counts for more than its budget.

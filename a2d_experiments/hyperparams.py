@@ -9,8 +9,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sb3_a2d.experiments.families import FAMILIES
-from sb3_a2d.experiments.provenance import jsonable
+from a2d_experiments.families import FAMILIES
+from a2d_experiments.provenance import jsonable
 
 
 @dataclass
@@ -20,7 +20,7 @@ class Resolved:
     :param algo: rl-zoo algorithm name
     :param config: The :class:`sb3_a2d.zoo.ZooConfig` (it makes the envs)
     :param hyperparams: Constructor keyword arguments (before what a run adds: see
-        :func:`sb3_a2d.experiments.training.build_model`)
+        :func:`a2d_experiments.training.build_model`)
     """
 
     algo: str

@@ -2,7 +2,7 @@
 evaluation at which a run first reaches a target, the median of those over seeds, the curves' bands, and the
 commits the runs were made at.
 
-A run is a dict as :func:`sb3_a2d.experiments.storage.read_runs` returns it (``rows``: its evaluations).
+A run is a dict as :func:`a2d_experiments.storage.read_runs` returns it (``rows``: its evaluations).
 
 The reports write their Markdown tables line by line (``| a | b |`` and a ``|---|---|`` rule) rather than through
 tabulate or ``pandas.DataFrame.to_markdown``, because those pad every cell to its column's width and would change
@@ -73,7 +73,7 @@ def damaged_lines(damaged: Sequence[Any], results: Path) -> list[str]:
     """The report's lines that name the damaged runs it leaves out, with what is wrong with each (none if there
     are none).
 
-    :param damaged: :class:`sb3_a2d.experiments.storage.Damaged` runs
+    :param damaged: :class:`a2d_experiments.storage.Damaged` runs
     :param results: The results root, which their names are relative to
     """
     if not damaged:

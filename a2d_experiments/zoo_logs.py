@@ -13,11 +13,11 @@ Every committed run folder gets them (:func:`write_run_logs`, called when the ru
   ``eval/expert_return``, ``eval/deterministic_return``, ``train/divergence``, ``train/beta``) against the
   interactions: ``tensorboard --logdir results/<suite>`` shows every run as ``<env>/<method>/seed_<n>``.
 
-``zoo-view`` (:mod:`sb3_a2d.experiments.zoo_view`) writes the same files into an rl-zoo log tree.
+``zoo-view`` (:mod:`a2d_experiments.zoo_view`) writes the same files into an rl-zoo log tree.
 
 Every file is written atomically (:func:`sb3_a2d.common.save_util.atomic_path`): a write cut short leaves the
 former file. This module writes files from rows and reads no run folder but the progress file it is given
-(:mod:`sb3_a2d.experiments.run_data`), so that :mod:`sb3_a2d.experiments.storage` can write them at a commit.
+(:mod:`a2d_experiments.run_data`), so that :mod:`a2d_experiments.storage` can write them at a commit.
 """
 
 import json
@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
+from a2d_experiments.families import FAMILIES
+from a2d_experiments.run_data import PROGRESS_FILE, progress_rows
 from sb3_a2d.common.save_util import atomic_path
-from sb3_a2d.experiments.families import FAMILIES
-from sb3_a2d.experiments.run_data import PROGRESS_FILE, progress_rows
 
 EVALUATIONS_FILE = "evaluations.npz"
 MONITOR_FILE = "monitor.csv"

@@ -9,12 +9,12 @@ import json
 from dataclasses import asdict
 from typing import TYPE_CHECKING, Any
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.hyperparams import resolve
-from sb3_a2d.experiments.provenance import provenance
+from a2d_experiments import storage
+from a2d_experiments.hyperparams import resolve
+from a2d_experiments.provenance import provenance
 
 if TYPE_CHECKING:
-    from sb3_a2d.experiments.planning import RunSpec
+    from a2d_experiments.planning import RunSpec
 
 
 @functools.lru_cache(maxsize=256)

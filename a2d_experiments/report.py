@@ -1,6 +1,6 @@
 """Tables and curves of a suite's runs, from their run folders.
 
-    python -m sb3_a2d.experiments report --suite external --results results/external --out results/external/report
+    python -m a2d_experiments report --suite external --results results/external --out results/external/report
 
 Every run's recorded hyperparameters are compared with what today's zoo entries resolve to for its method and
 ``--set`` overrides; a run that differs (or records none, made before results recorded them) is *stale* and the
@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.families import FAMILIES, EnvConfig, Family
-from sb3_a2d.experiments.summaries import (
+from a2d_experiments import storage
+from a2d_experiments.families import FAMILIES, EnvConfig, Family
+from a2d_experiments.summaries import (
     curves,
     damaged_lines,
     first_reaching,
@@ -61,15 +61,15 @@ def _recorded_overrides(run: dict[str, Any]) -> list[tuple[str, Any]]:
 
 
 def staleness(run: dict[str, Any], family: Family, today: dict[tuple, Any]) -> list[str]:
-    """Why a finished (and sound: :func:`sb3_a2d.experiments.storage.check_run`) run is stale: nothing recorded,
+    """Why a finished (and sound: :func:`a2d_experiments.storage.check_run`) run is stale: nothing recorded,
     no record of its progress file, or the hyperparameter keys that differ from today's entries (empty if it is
     not stale).
 
-    :param run: A run as :func:`sb3_a2d.experiments.storage.read_runs` gives it
+    :param run: A run as :func:`a2d_experiments.storage.read_runs` gives it
     :param family: Its suite
     :param today: Cache of today's resolved hyperparameters, by (env, method, overrides)
     """
-    from sb3_a2d.experiments.hyperparams import comparable, differing_hyperparams, resolve
+    from a2d_experiments.hyperparams import comparable, differing_hyperparams, resolve
 
     result = run["result"]
     if result is None:
@@ -115,7 +115,7 @@ def check_stale(runs: list[dict[str, Any]], family: Family, allow_stale: bool) -
 
 
 # ----- tables and curves shared by the driving and external suites -----
-# (Markdown tables are written by hand, line by line: why in sb3_a2d.experiments.summaries)
+# (Markdown tables are written by hand, line by line: why in a2d_experiments.summaries)
 
 
 def plot_curves(
@@ -367,7 +367,7 @@ def write_suite_report(
     :param drivers: The hand-coded drivers' scores (rows of ``benchmarks/drivers.py``) the driving tables show
     :param random_returns: ``env -> the random policy's mean return`` (:func:`read_random_returns`), which the
         suites with ``normalisation="random_oracle"`` score 0
-    :param damaged: The lines that list the damaged runs left out (:func:`sb3_a2d.experiments.summaries.damaged_lines`)
+    :param damaged: The lines that list the damaged runs left out (:func:`a2d_experiments.summaries.damaged_lines`)
     :return: the files written
     """
     by_env: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
@@ -409,7 +409,7 @@ def write_suite_report(
         lines += [f"![{figure.stem}]({figure.name})", ""]
         files.append(figure)
     if family.final_evaluation == "returns":
-        from sb3_a2d.experiments.aggregate import write_aggregate
+        from a2d_experiments.aggregate import write_aggregate
 
         normalisation = (
             "Normalised per env by its return range: 0 its lowest return, 1 its highest."
@@ -469,7 +469,7 @@ def read_random_returns(path: Path, suite: str) -> dict[str, float]:
 
 def report_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_a2d.experiments report",
+        prog="python -m a2d_experiments report",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -500,7 +500,7 @@ def report_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> list[Path]:
-    """``python -m sb3_a2d.experiments report ...``: check the runs, write the tables and figures.
+    """``python -m a2d_experiments report ...``: check the runs, write the tables and figures.
 
     :return: the files written
     """
@@ -517,10 +517,10 @@ def main(argv: Sequence[str] | None = None) -> list[Path]:
             hint = f"; {len(damaged)} damaged run(s), listed above (rerun the run command to redo them)"
         raise SystemExit(f"No runs under {results}: expected <env>/<method>/seed_<n>/progress.csv files{hint}")
     check_stale(runs, family, args.allow_stale)
-    command = f"python -m sb3_a2d.experiments report --suite {family.name}"
+    command = f"python -m a2d_experiments report --suite {family.name}"
     listed = damaged_lines(damaged, results)
     if family.name == "gridworld":
-        from sb3_a2d.experiments.plots import group_runs, write_report
+        from a2d_experiments.plots import group_runs, write_report
 
         files = write_report(group_runs(runs), out, command, listed)
     else:

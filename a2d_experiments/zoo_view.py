@@ -1,10 +1,10 @@
-"""``python -m sb3_a2d.experiments zoo-view``: a results root's finished runs as rl-zoo log folders.
+"""``python -m a2d_experiments zoo-view``: a results root's finished runs as rl-zoo log folders.
 
 rl-zoo's plotting scripts look for ``<folder>/<algo>/<env id>_<n>/``; :func:`write_zoo_view` lays out such a tree
-(``python -m sb3_a2d.experiments zoo-view --results results/gridworld --out zoo_view``) with the files of
-:func:`sb3_a2d.experiments.zoo_logs.write_run_logs` written afresh from each run's ``progress.csv``, so it also
+(``python -m a2d_experiments zoo-view --results results/gridworld --out zoo_view``) with the files of
+:func:`a2d_experiments.zoo_logs.write_run_logs` written afresh from each run's ``progress.csv``, so it also
 serves runs committed before these files existed and never writes into the results folder; damaged runs
-(:func:`sb3_a2d.experiments.storage.check_run`) are named and left out.
+(:func:`a2d_experiments.storage.check_run`) are named and left out.
 """
 
 import argparse
@@ -14,8 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.zoo_logs import write_run_logs, zoo_env_name
+from a2d_experiments import storage
+from a2d_experiments.zoo_logs import write_run_logs, zoo_env_name
 
 
 def write_zoo_view(results: Path, out: Path) -> list[Path]:
@@ -43,9 +43,9 @@ def write_zoo_view(results: Path, out: Path) -> list[Path]:
 
 
 def main(argv: Sequence[str] | None = None) -> Any:
-    """``python -m sb3_a2d.experiments zoo-view --results R --out V``: see :func:`write_zoo_view`."""
+    """``python -m a2d_experiments zoo-view --results R --out V``: see :func:`write_zoo_view`."""
     parser = argparse.ArgumentParser(
-        prog="python -m sb3_a2d.experiments zoo-view",
+        prog="python -m a2d_experiments zoo-view",
         description="Lay out a suite's finished runs as rl-zoo log folders, for rl_zoo3.plots (all_plots, plot_train)",
         epilog="then: python -m rl_zoo3.plots.all_plots -a <method> -e <env id> -f <out> --no-display",
     )

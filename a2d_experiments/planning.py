@@ -1,7 +1,7 @@
 """Planning runs: which (env, method, seed) runs a command asks for, and every setting each one uses.
 
 A :class:`RunSpec` is one run: its env, method, seed, budget, evaluation settings and results root, from which
-follow its folder (:mod:`sb3_a2d.experiments.storage`), whether it is finished, and the settings a finished run
+follow its folder (:mod:`a2d_experiments.storage`), whether it is finished, and the settings a finished run
 must have been made with to count as this one. :func:`plan_runs` turns the ``run`` command's arguments into the
 list of runs, in the order they are handed out (seed outermost), with the RL (MDP) runs that AIL and Pre-Enc start
 from; :func:`default_budget` is the interactions of every method of an env when ``--budget`` is not given.
@@ -17,9 +17,9 @@ from typing import Any
 
 import yaml
 
-from sb3_a2d.experiments import storage
-from sb3_a2d.experiments.families import FAMILIES, Family, Method
-from sb3_a2d.experiments.hyperparams import check_overrides
+from a2d_experiments import storage
+from a2d_experiments.families import FAMILIES, Family, Method
+from a2d_experiments.hyperparams import check_overrides
 
 #: The PyTorch devices a run may ask for
 DEVICE = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
@@ -113,7 +113,7 @@ class RunSpec:
         return storage.is_finished(self.folder)
 
     def damage(self) -> list[str]:
-        """What is wrong with the files of this finished run (:func:`sb3_a2d.experiments.storage.check_run`;
+        """What is wrong with the files of this finished run (:func:`a2d_experiments.storage.check_run`;
         empty for a sound run, or one that is not finished)."""
         return storage.check_run(self.folder)[2] if self.finished else []
 

@@ -3,7 +3,7 @@ the interquartile mean (IQM) of normalised scores with stratified-bootstrap conf
 profiles (the share of runs scoring above each threshold), as *Deep RL at the Edge of the Statistical Precipice*
 (Agarwal et al., NeurIPS 2021) recommends for few seeds.
 
-``python -m sb3_a2d.experiments report`` writes ``<suite>_aggregate.png`` next to the per-env curves, and a table
+``python -m a2d_experiments report`` writes ``<suite>_aggregate.png`` next to the per-env curves, and a table
 of the same numbers into the report, whenever the suite's envs have a return range (the gridworlds and the
 external suite; not the driving scenario, whose report ranks its own metrics) and ``rliable`` is installed (the
 ``plots`` extra). Scores are normalised per env so that envs with different reward scales can be pooled:
@@ -12,7 +12,7 @@ external suite; not the driving scenario, whose report ranks its own metrics) an
   blindly (the failure A2D fixes), 1 the MDP optimum, which the trainee cannot reach; the POMDP optimum lies
   between (Tiger Door: 0.93);
 - external suite: ``(return - low) / (high - low)`` with each env's return range
-  (:attr:`sb3_a2d.experiments.families.EnvConfig.return_range`).
+  (:attr:`a2d_experiments.families.EnvConfig.return_range`).
 """
 
 from collections import defaultdict
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from a2d_envs.optional import require
-from sb3_a2d.experiments.storage import atomic_path
+from a2d_experiments.storage import atomic_path
 
 #: Bootstrap resamples: the intervals' Monte Carlo error is well below their width at this count, in seconds
 BOOTSTRAP_REPS = 2000
@@ -37,7 +37,7 @@ def score_matrices(
 ) -> dict[str, dict[str, np.ndarray]]:
     """``method folder -> {env: normalised final scores of its seeds}`` of the finished runs.
 
-    :param runs: Runs as :func:`sb3_a2d.experiments.storage.read_runs` gives them
+    :param runs: Runs as :func:`a2d_experiments.storage.read_runs` gives them
     :param normaliser: ``env -> (score 0, score 1)`` returns, or ``None`` for an env left out
     :param metric: The ``result.json`` key of the final return
     """
@@ -154,7 +154,7 @@ def write_aggregate(
         f"{CONFIDENCE:.0%} stratified-bootstrap intervals ({reps} resamples); a method's envs are cut "
         f"to the seed count of its env with fewest. {normalisation}".rstrip(),
         "",
-        # Markdown tables are written by hand (why: sb3_a2d.experiments.summaries)
+        # Markdown tables are written by hand (why: a2d_experiments.summaries)
         "| method | IQM | 95 % CI | envs | runs |",
         "|---|---|---|---|---|",
     ]

@@ -3,7 +3,7 @@
 A family lists its envs (short names for folders and the command line, their Gymnasium ids, the keys the trainee
 reads and the range of an episode's return), its methods (which rl-zoo entry, which observation keys, which
 entry overrides make the method that method, whether it starts from an expert) and its evaluation protocol.
-The runner (:mod:`sb3_a2d.experiments.runner`) and the report (:mod:`sb3_a2d.experiments.report`) read these
+The runner (:mod:`a2d_experiments.runner`) and the report (:mod:`a2d_experiments.report`) read these
 tables; this module imports nothing but the standard library, so that figures and tables can use the data
 without the runner.
 """
@@ -59,7 +59,7 @@ class EnvConfig:
     :param eval_episodes: Episodes of an evaluation during training on this env (``None``: its family's)
     :param return_bounds: Lowest and highest return one episode can have, where ``return_range`` is not given (it
         is those bounds where it is): no evaluation's mean return lies outside them, and a run whose data does is
-        damaged (:func:`sb3_a2d.experiments.storage.check_run`)
+        damaged (:func:`a2d_experiments.storage.check_run`)
     """
 
     env_id: str
