@@ -3,7 +3,8 @@
     python -m a2d_experiments run --suite gridworld --env TigerDoor --methods main --seeds 5 --workers 2
     python -m a2d_experiments report --suite gridworld --results results/gridworld
 
-- :mod:`~a2d_experiments.families`: the suites (``gridworld``, ``driving``, ``external``) as data;
+- :mod:`~a2d_experiments.families`: the suites (``gridworld``, ``driving``, ``external``, ``memory``,
+  ``memory_driving``, ``control``, ``popgym``) as data;
 - :mod:`~a2d_experiments.cli`: the command line (``run``, ``report``, ``zoo-view``);
 - :mod:`~a2d_experiments.planning`: what runs a command asks for (:class:`RunSpec`, :func:`plan_runs`), with
   :mod:`~a2d_experiments.hyperparams` (what each is built with) and :mod:`~a2d_experiments.experts` (the
@@ -30,12 +31,14 @@ The runner's names are imported on first use, so that reading the families' data
 from typing import Any
 
 from a2d_experiments.families import (
+    CONTROL,
     DRIVING,
     EXTERNAL,
     FAMILIES,
     GRIDWORLD,
     MEMORY,
     MEMORY_DRIVING,
+    POPGYM,
     EnvConfig,
     Family,
     Method,
@@ -44,12 +47,14 @@ from a2d_experiments.families import (
 _RUNNER_NAMES = ("RunSpec", "plan_runs", "run", "run_all", "resolve")
 
 __all__ = [
+    "CONTROL",
     "DRIVING",
     "EXTERNAL",
     "FAMILIES",
     "GRIDWORLD",
     "MEMORY",
     "MEMORY_DRIVING",
+    "POPGYM",
     "EnvConfig",
     "Family",
     "Method",

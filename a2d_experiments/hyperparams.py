@@ -232,3 +232,25 @@ def check_overrides(
             else "no method asked for takes it: check the name against the algorithm's arguments"
         )
         raise SystemExit(f"--set gives an argument their algorithm does not have ({listed}): {fix}")
+
+
+def check_expert_normalisation(
+    suite: str, methods: Sequence[str], envs: Sequence[str], overrides: tuple[tuple[str, Any], ...] = ()
+) -> None:
+    """Fail before any run starts if a method that starts from the RL (MDP) expert would run on an entry that
+    normalises observations (``normalize``): the expert's file holds its policy, not the ``VecNormalize``
+    statistics it was trained under, and the method's own running statistics would feed it other inputs."""
+    family = FAMILIES[suite]
+    refused = [
+        f"{method} on {env}"
+        for method in methods
+        if family.methods[method].needs_expert
+        for env in envs
+        if resolve(suite, env, method, overrides).config.normalize
+    ]
+    if refused:
+        raise SystemExit(
+            f"{', '.join(refused)}: these methods start from the RL (MDP) expert, whose VecNormalize statistics the "
+            "runner does not keep, on entries that normalise observations: leave the methods out (--methods) or "
+            "run them on an entry without normalize"
+        )

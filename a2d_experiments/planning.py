@@ -19,7 +19,7 @@ import yaml
 
 from a2d_experiments import storage
 from a2d_experiments.families import FAMILIES, Family, Method
-from a2d_experiments.hyperparams import check_overrides
+from a2d_experiments.hyperparams import check_expert_normalisation, check_overrides
 
 #: The PyTorch devices a run may ask for
 DEVICE = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
@@ -216,6 +216,7 @@ def plan_runs(args: argparse.Namespace) -> list[RunSpec]:
             )
     overrides = parse_overrides(args.set)
     check_overrides(family.name, overrides, methods, envs)
+    check_expert_normalisation(family.name, methods, envs, overrides)
     settings = dict(
         out=str(args.out if args.out is not None else Path("results") / family.name),
         eval_freq=args.eval_freq if args.eval_freq is not None else family.eval_freq,

@@ -190,12 +190,19 @@ def env_scale(
     return (low, high) if high > low else None
 
 
-def _scale_words(family: Family, scale: tuple[float, float] | None) -> str:
+def _scale_words(
+    family: Family, env: str, scale: tuple[float, float] | None, groups: dict[str, list[dict[str, Any]]],
+    random_returns: dict[str, float],
+) -> str:  # fmt: skip
     if family.normalisation == "return_range":
         return f"returns in [{scale[0]:g}, {scale[1]:g}]" if scale else "return range not known"
-    if scale is None:
-        return "not normalised: the random policy's return or the oracle's runs are missing"
-    return f"normalised from the random policy's {scale[0]:.3g} to the oracle's median {scale[1]:.3g}"
+    if scale is not None:
+        return f"normalised from the random policy's {scale[0]:.3g} to the oracle's median {scale[1]:.3g}"
+    if env not in random_returns:
+        return "not normalised: the random policy's return is missing (python benchmarks/random_returns.py)"
+    if not any(method_of(folder) == ORACLE for folder in groups):
+        return "not normalised: the oracle (RL (MDP)) has no finished run"
+    return f"not normalised: the oracle's median is not above the random policy's {random_returns[env]:.3g}"
 
 
 def _median_wall_clock(runs: Sequence[dict[str, Any]]) -> float | None:
@@ -204,7 +211,11 @@ def _median_wall_clock(runs: Sequence[dict[str, Any]]) -> float | None:
 
 
 def external_table(
-    family: Family, env: str, groups: dict[str, list[dict[str, Any]]], scale: tuple[float, float] | None = None
+    family: Family,
+    env: str,
+    groups: dict[str, list[dict[str, Any]]],
+    scale: tuple[float, float] | None = None,
+    random_returns: dict[str, float] | None = None,
 ) -> list[str]:
     """The Markdown table of one env of a suite scored by returns: final return per method, interactions and
     training wall-clock to 90 % of the best final return of any method, and A2D minus the best baseline on the
@@ -236,7 +247,7 @@ def external_table(
     wall_clock = family.normalisation != "return_range"
     wall_clock_columns = " | training wall-clock to it, median (s) | wall-clock, median (s)" if wall_clock else ""
     lines = [
-        f"## {env} (`{config.env_id}`, {_scale_words(family, scale)})",
+        f"## {env} (`{config.env_id}`, {_scale_words(family, env, scale, groups, random_returns or {})})",
         "",
         *reference_line,
         "| method | seeds | final return, median [25 %, 75 %] | per seed "
@@ -272,7 +283,7 @@ def external_table(
     a2d = family.recommended
     if a2d in medians and baselines and high > low:
         baseline = max(baselines, key=lambda method: medians[method])
-        ours, theirs = family.methods[a2d].label if a2d != "a2d" else "A2D", family.methods[baseline].label
+        ours, theirs = family.methods[a2d].label, family.methods[baseline].label
         gap = (medians[a2d] - medians[baseline]) / (high - low)
         span = "the return range" if family.normalisation == "return_range" else "the random-to-oracle span"
         lines += [
@@ -382,7 +393,7 @@ def write_suite_report(
         "",
         f"Written by `{command}`. Final return: {metric} (the deployed policy) over each run's final evaluation "
         "episodes. Curves and interactions: the evaluations during training"
-        + ("; AIL's interactions include those of its RL (MDP) expert." if experts else ".")
+        + ("; AIL's interactions include those of its RL (MDP) expert (its wall-clock does not)." if experts else ".")
         + (" Driving metrics: the deterministic policy unless marked." if family.final_evaluation == "driving" else ""),
         "",
         made_at(runs),
@@ -403,7 +414,7 @@ def write_suite_report(
         if family.final_evaluation == "driving":
             lines += driving_table(family, env, groups, drivers)
         else:
-            lines += external_table(family, env, groups, scales[env])
+            lines += external_table(family, env, groups, scales[env], random_returns)
         labels = {folder: _label(family, folder) for folder in groups}
         figure = plot_curves(env, groups, labels, out / f"{family.name}_{env}.png", family.envs[env].return_range)
         lines += [f"![{figure.stem}]({figure.name})", ""]
@@ -461,10 +472,16 @@ def read_random_returns(path: Path, suite: str) -> dict[str, float]:
     fix = "write it again with python benchmarks/random_returns.py"
     try:
         record = json.loads(path.read_bytes())
-        rows = record["rows"]
-        return {row["env"]: float(row["mean_return"]) for row in rows if row["suite"] == suite}
+        rows = [row for row in record["rows"] if row["suite"] == suite]
+        returns = {row["env"]: float(row["mean_return"]) for row in rows}
+        env_ids = {row["env"]: row["env_id"] for row in rows}
     except (ValueError, KeyError, TypeError) as error:
         raise SystemExit(f"{path}: not the random policy's returns ({error!r}); {fix}") from None
+    envs = FAMILIES[suite].envs
+    moved = [f"{env} ({env_id})" for env, env_id in env_ids.items() if env in envs and envs[env].env_id != env_id]
+    if moved:
+        raise SystemExit(f"{path}: measured on other ids than the {suite} suite's: {', '.join(moved)}; {fix}")
+    return returns
 
 
 def report_parser() -> argparse.ArgumentParser:

@@ -20,12 +20,12 @@ each run also writes SB3's ``progress.csv`` (every logged key, every iteration) 
 (commit, versions, machine) as JSON.
 
 Besides the four gridworld configs (budgets: image 300k, compact 200k interactions), ``cartpole-view``
-(CartPole-HiddenVelocity, 100k, the trainee on the stacked positions; A2D at its defaults should reach about 500,
-as PPO on the view does) and ``pendulum-view`` (Pendulum-HiddenVelocity, 200k) check that a candidate default does
+(CartPole-HiddenVelocity, 100k, the trainee on the stacked positions; A2D at its defaults should reach the return
+PPO on the view reaches) and ``pendulum-view`` (Pendulum-HiddenVelocity, 200k) check that a candidate default does
 not break a non-gridworld env; they have no POMDP optimum, so the table prints their return only (and, for
 CartPole, whether it reached 450, 90 % of the maximum).
 
-Image runs are slow on a CPU (a few hundred env-steps/s here): start with a few seeds.
+Image runs are slow on a CPU (the expert and the trainee each run an image encoder): start with a few seeds.
 
     python benchmarks/default_targets.py --configs frozenlake-compact tigerdoor-image --seeds 3 --workers 2
     python benchmarks/default_targets.py --configs frozenlake-compact --seeds 3 --set ent_coef=0.01 \\

@@ -75,7 +75,10 @@ def main(argv: list[str] | None = None) -> list[dict]:
         print(
             f"| {row['suite']} | {row['env']} | {row['mean_return']:.4g} | {row['return_se']:.2g} | {row['episodes']} |"
         )
-    record = {"rows": rows, "provenance": provenance()}
+    simulators = sorted(
+        {package for suite in args.suite for env in FAMILIES[suite].envs.values() for package in env.requires}
+    )
+    record = {"rows": rows, "provenance": provenance(simulators)}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out) as file:
         file.write(json.dumps(record, indent=1) + "\n")

@@ -668,3 +668,18 @@ def test_can_i_use_tables_say_what_the_algorithms_take(page):
 def test_every_can_i_use_table_is_checked():
     with_table = {shown(page) for page in pages() if "## Can I use?" in page_text(page)}
     assert with_table and with_table <= set(CAN_I_USE), with_table
+
+
+def test_no_page_or_script_names_the_runner_by_its_former_module():
+    """The runner is ``a2d_experiments``: ``sb3_a2d.experiments`` (which only raises an ImportError naming it) appears
+    in no page, script, entry or module, but the released sections of the CHANGELOG, which describe their release."""
+    root = Path(__file__).resolve().parent.parent
+    paths = [root / "README.md", *(root / "docs").rglob("*.md"), *(root / "benchmarks").glob("*.py")]
+    paths += [*(root / "a2d_experiments").rglob("*.py"), *(root / "zoo_configs").glob("*.yml")]
+    paths += [path for path in (root / "sb3_a2d").rglob("*.py") if "experiments" not in path.parts]
+    assert [str(path.relative_to(root)) for path in paths if "sb3_a2d.experiments" in path.read_text()] == []
+    unreleased = (root / "CHANGELOG.md").read_text().split("\n## [0.2.0]")[0].split("\n- ")
+    mentions = [entry.split("\n")[0] for entry in unreleased if "sb3_a2d.experiments" in entry]
+    assert mentions == [
+        "The experiment runner and reports are a package of their own beside the library, `a2d_experiments`"
+    ]

@@ -603,3 +603,34 @@ def test_the_runner_module_gives_every_name_and_takes_assignments(monkeypatch):
     monkeypatch.undo()
     assert training.evaluate_model is original and evaluation.evaluate_model is original
     assert scheduler.BUSY_RETRY_SECONDS == 2.0 and runner.BUSY_RETRY_SECONDS == 2.0
+
+
+def test_the_control_and_popgym_entries_give_each_method_its_frames_and_keys():
+    """The runner keeps an entry's env arguments beside the method's keys: on MuJoCo the feed-forward methods read
+    the view's last 4 frames, the recurrent ones one frame, RL (MDP) the state alone; every method of an env has
+    one budget, one rollout shape and the same normalisation."""
+    pytest.importorskip("mujoco")
+    for suite, env in (("control", "HopperP-Noise0.1"), ("popgym", "RepeatPreviousEasy")):
+        entries = {method: resolve(suite, env, method) for method in FAMILIES[suite].methods}
+        for method, resolved in entries.items():
+            env_kwargs = resolved.config.env_kwargs
+            keys = ["state"] if method == "rl_mdp" else ["view"] if method in ("ppo_view", "recurrent_ppo") else None
+            assert env_kwargs["observation_keys"] == (keys or ["state", "view"]), method
+            recurrent = resolved.algo in ("recurrent_a2d", "recurrent_gpo", "ppo_lstm")
+            stacked = suite == "control" and not recurrent
+            assert env_kwargs.get("n_stack", 1) == (4 if stacked else 1), method
+            assert resolved.config.normalize == (suite == "control"), method
+        assert len({(r.config.n_timesteps, r.config.n_envs, r.hyperparams["n_steps"]) for r in entries.values()}) == 1
+
+
+def test_methods_that_start_from_an_expert_refuse_normalised_entries(tmp_path):
+    """The RL (MDP) expert's file holds its policy, not its VecNormalize statistics: a method that starts from it
+    is refused on an entry that normalises, before any run starts, naming the methods and the way out."""
+    with pytest.raises(SystemExit, match=r"ail on LavaGapS7-View3: these methods start from the RL \(MDP\) expert"):
+        plan_runs(
+            run_parser().parse_args(
+                ["--suite", "external", "--env", "LavaGapS7-View3", "--methods", "ail,ppo_view", "--out",
+                 str(tmp_path), "--set", "normalize=True"]
+            )
+        )  # fmt: skip
+    assert "ail" not in FAMILIES["control"].methods

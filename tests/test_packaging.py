@@ -39,9 +39,21 @@ CONSOLE_SCRIPTS = {
     "sb3-a2d-record-video": "sb3_a2d.zoo.cli:record_video",
     "sb3-a2d-push-to-hub": "sb3_a2d.zoo.cli:push_to_hub",
     "sb3-a2d-load-from-hub": "sb3_a2d.zoo.cli:load_from_hub",
+    "sb3-a2d-experiments": "a2d_experiments.cli:console_main",
 }
 #: The sources the build reads (the rest of the repository is not packaged)
-SOURCES = ("sb3_a2d", "envs", "zoo_configs", "setup.py", "pyproject.toml", "README.md", "LICENSE")
+SOURCES = ("sb3_a2d", "envs", "a2d_experiments", "zoo_configs", "setup.py", "pyproject.toml", "README.md", "LICENSE")
+
+
+def copy_sources(source: Path) -> Path:
+    """A copy of :data:`SOURCES` in ``source`` (so that a build writes none of its folders into the repository)."""
+    for name in SOURCES:
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, source / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy(ROOT / name, source / name)
+    return source
+
 
 #: Called in a fresh interpreter from the copy of the sources, as a PEP 517 frontend does: the sdist, then the
 #: wheel built from the unpacked sdist (what pip does with a package that has no wheel)
@@ -85,12 +97,7 @@ def test_build_system_is_declared_and_installed():
 def built(tmp_path_factory) -> tuple[Path, Path]:
     """The sdist and the wheel (built from the sdist) of a copy of the sources, by pyproject.toml's backend."""
     root = tmp_path_factory.mktemp("build")
-    source = root / "source"
-    for name in SOURCES:
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, source / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-        else:
-            shutil.copy(ROOT / name, source / name)
+    source = copy_sources(root / "source")
     out = root / "out"
     out.mkdir()
     completed = subprocess.run(

@@ -528,14 +528,15 @@ def test_the_control_report_scores_returns_from_the_random_policy_to_the_oracle(
             rows = [progress_row(0, 10.0), progress_row(51_200, final / 2), progress_row(102_400, final)]
             write_run(RunSpec("HopperP", method, seed, 102_400, str(results), suite="control"), final, rows)
     random_file = tmp_path / "random_returns.json"
-    random_file.write_text(json.dumps({"rows": [{"suite": "control", "env": "HopperP", "mean_return": 100.0}]}))
+    measured = {"suite": "control", "env": "HopperP", "env_id": "a2d_envs/HopperP-v0", "mean_return": 100.0}
+    random_file.write_text(json.dumps({"rows": [measured]}))
     out = tmp_path / "report"
     argv = ["report", "--suite", "control", "--results", str(results), "--out", str(out)]
     main([*argv, "--random-returns", str(random_file)])
     table = (out / "control.md").read_text()
     assert "normalised from the random policy's 100 to the oracle's median 1.1e+03" in table
     # (550 - 350) / (1100 - 100)
-    assert "A2D − PPO (view, 4 frames), medians: +0.200 of the random-to-oracle span" in table
+    assert "A2D (4 frames) − PPO (view, 4 frames), medians: +0.200 of the random-to-oracle span" in table
     # IQM of A2D's scores (400, 450, 500) / 1000 and the oracle's (0.9, 1.0, 1.1): each method's middle seed
     aggregate = {line.split(" | ")[0]: line for line in table.splitlines() if line.startswith("| ")}
     assert aggregate["| A2D (4 frames)"].startswith("| A2D (4 frames) | 0.45 |")
@@ -545,8 +546,43 @@ def test_the_control_report_scores_returns_from_the_random_policy_to_the_oracle(
     assert "| 51 | 3 |" in row  # train_wall_clock_s of the row at 102,400 interactions, and the run's wall-clock
     main([*argv, "--random-returns", str(tmp_path / "missing.json")])
     table = (out / "control.md").read_text()
-    assert "not normalised: the random policy's return or the oracle's runs are missing" in table
+    assert "not normalised: the random policy's return is missing (python benchmarks/random_returns.py)" in table
     assert "## Aggregate" not in table
+    # A file measured on another registration of the env is refused, as is one that is not such a file at all
+    random_file.write_text(json.dumps({"rows": [{**measured, "env_id": "a2d_envs/HopperP-Noise0.1-v0"}]}))
+    with pytest.raises(SystemExit, match="measured on other ids than the control suite's: HopperP"):
+        main([*argv, "--random-returns", str(random_file)])
     random_file.write_text("[1, 2]")
     with pytest.raises(SystemExit, match="write it again with python benchmarks/random_returns"):
         main([*argv, "--random-returns", str(random_file)])
+
+
+def test_the_committed_random_returns_cover_every_env_they_normalise():
+    """``results/benchmarks/random_returns.json`` has a row for every env of the suites scored from the random
+    policy, measured on today's id, with its provenance; the popgym suite's tasks are the registered ones."""
+    from a2d_envs.popgym_tasks import POPGYM_TASKS
+    from a2d_experiments.families import POPGYM_SUITE_TASKS
+    from a2d_experiments.report import RANDOM_RETURNS_FILE, read_random_returns
+
+    path = Path(__file__).resolve().parent.parent / RANDOM_RETURNS_FILE
+    record = json.loads(path.read_text())
+    assert record["provenance"]["git_commit"] and "versions" in record["provenance"]
+    for name, family in FAMILIES.items():
+        if family.normalisation == "random_oracle":
+            returns = read_random_returns(path, name)
+            assert sorted(returns) == sorted(family.envs), name
+            assert all(math.isfinite(value) for value in returns.values())
+    assert set(POPGYM_SUITE_TASKS) <= set(POPGYM_TASKS)
+
+
+def test_the_console_script_runs_the_command_line(monkeypatch, capsys):
+    """``sb3-a2d-experiments`` is :func:`a2d_experiments.cli.main` without its return value, which a console
+    script would hand to ``sys.exit`` as a failure; a bad command still exits non-zero."""
+    from a2d_experiments.cli import console_main
+
+    monkeypatch.setattr("sys.argv", ["sb3-a2d-experiments", "--help"])
+    assert console_main() is None
+    assert "run" in capsys.readouterr().out
+    monkeypatch.setattr("sys.argv", ["sb3-a2d-experiments", "nothing"])
+    with pytest.raises(SystemExit, match="expected run, report or zoo-view, got nothing"):
+        console_main()

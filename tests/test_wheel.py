@@ -3,7 +3,6 @@ environment that reuses this one's dependencies (a ``.pth`` line naming this env
 nothing is downloaded), and every command run from a folder outside the repository."""
 
 import os
-import shutil
 import site
 import subprocess
 import sys
@@ -13,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.test_docs import README, examples, shrink
+from tests.test_packaging import copy_sources
 
 REPO = Path(__file__).resolve().parent.parent
 #: Every command of the package, with --help (``experiments`` prints its own usage)
@@ -44,11 +44,7 @@ def installed(tmp_path_factory) -> Path:
     """The python of a fresh venv with the wheel installed (dependencies from this environment)."""
     root = tmp_path_factory.mktemp("wheel")
     # A copy of the sources pip packs (so that the build's own folders are not written into the repository)
-    source = root / "source"
-    for name in ("sb3_a2d", "envs", "a2d_experiments", "zoo_configs"):
-        shutil.copytree(REPO / name, source / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-    for name in ("setup.py", "pyproject.toml", "README.md", "LICENSE"):
-        shutil.copy(REPO / name, source / name)
+    source = copy_sources(root / "source")
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(root),
           str(source)], cwd=root)  # fmt: skip
     (wheel,) = root.glob("sb3_a2d-*.whl")

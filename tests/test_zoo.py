@@ -7,7 +7,6 @@ subprocesses inside a temporary folder, on tiny budgets (episodes truncated at 1
 
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -192,6 +191,25 @@ def test_every_yaml_entry_builds(algo, env_id):
         if trainee_key == "image":
             extractor = model.trainee.features_extractor if algo == "a2d" else model.policy.pi_features_extractor
             assert isinstance(extractor, SmallCNNCombinedExtractor)
+        return
+    if env_id in a2d_envs.CONTROL_IDS or env_id in a2d_envs.POPGYM_IDS:
+        # The control and popgym suites: every policy that is deployed reads the view; on MuJoCo the feed-forward
+        # ones read its last 4 frames (velocities can be estimated from them), the recurrent ones one frame, and
+        # every method normalises observations and rewards there
+        control = env_id in a2d_envs.CONTROL_IDS
+        assert config.env_kwargs.get("n_stack", 1) == (
+            4 if control and algo not in ("recurrent_a2d", "ppo_lstm") else 1
+        )
+        assert config.normalize == control
+        if algo in ("a2d", "recurrent_a2d"):
+            assert list(model.trainee.observation_space.spaces) == ["view"]
+            assert sorted(model.expert.observation_space.spaces) == ["state", "view"]
+            assert isinstance(model.trainee, RecurrentActorCriticPolicy) == (algo == "recurrent_a2d")
+        elif algo == "asym_ppo":
+            assert model.actor_keys == ("view",) and model.critic_keys == ("state",)
+        else:
+            assert list(model.observation_space.spaces) == ["view"]
+            assert isinstance(model.policy, RecurrentActorCriticPolicy) == (algo == "ppo_lstm")
         return
     if env_id in a2d_envs.MEMORY_IDS:
         # The trainee reads the view (compact, or the driving image); the recurrent ones through an LSTM
@@ -460,11 +478,9 @@ def test_two_workers_share_a_journal_storage_and_survive_a_killed_worker(tmp_pat
 
 
 def test_wheel_ships_the_zoo_configs(tmp_path):
-    source = tmp_path / "source"
-    for name in ("sb3_a2d", "envs", "zoo_configs"):
-        shutil.copytree(REPO / name, source / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-    for name in ("setup.py", "README.md", "LICENSE"):
-        shutil.copy(REPO / name, source / name)
+    from tests.test_packaging import copy_sources
+
+    source = copy_sources(tmp_path / "source")
     subprocess.run(
         [
             sys.executable,

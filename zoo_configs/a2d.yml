@@ -100,7 +100,7 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
   n_timesteps: !!float 2e5
 
 # The control suite (MuJoCo; `pip install -e ".[mujoco]"`): the expert reads the privileged `state` (the task's
-# clean observation, velocities included), the trainee the `view` (joint positions, noisy on the Noise ids) over
+# clean observation, velocities included) and, as the constructor's default has it, the trainee's view; the trainee the `view` (joint positions, noisy on the Noise ids) over
 # its last 4 frames, from which a feed-forward policy can estimate velocities. VecNormalize and 8 envs x 256
 # steps, as locomotion is usually run; the budget is the suite's, the same for every method of an env.
 a2d_envs/HopperP-v0: &control
