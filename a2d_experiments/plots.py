@@ -24,6 +24,7 @@ from a2d_experiments.summaries import (
     format_interactions,
     made_at,
     median_first_reaching,
+    method_of,
     quartiles,
 )
 
@@ -87,10 +88,6 @@ def read_runs(results: Path, unfinished: bool = False) -> Runs:
 def stale_count(method_runs: list[dict[str, Any]]) -> int:
     """How many of these runs the report marked as stale (made with other settings than today's entries)."""
     return sum(bool(run.get("stale")) for run in method_runs)
-
-
-def method_of(folder: str) -> str:
-    return folder.split("@")[0]
 
 
 def overrides_of(folder: str) -> dict[str, str]:

@@ -25,6 +25,7 @@ import numpy as np
 
 from a2d_experiments import storage
 from a2d_experiments.families import FAMILIES, EnvConfig, Family
+from a2d_experiments.scales import RANDOM_RETURNS_FILE, env_scale, read_random_returns, scale_words
 from a2d_experiments.summaries import (
     curves,
     damaged_lines,
@@ -32,6 +33,7 @@ from a2d_experiments.summaries import (
     format_interactions,
     made_at,
     median_first_reaching,
+    method_of,
     quartiles,
 )
 
@@ -41,18 +43,8 @@ LISTED_STALE = 20
 TARGET_SHARE = 0.9
 #: Where ``benchmarks/drivers.py`` writes the hand-coded drivers' scores (the report's ``--drivers`` default)
 DRIVERS_FILE = Path("results") / "benchmarks" / "drivers.json"
-#: Where ``benchmarks/random_returns.py`` writes the random policy's returns (the report's ``--random-returns``
-#: default), which the suites with ``normalisation="random_oracle"`` score 0
-RANDOM_RETURNS_FILE = Path("results") / "benchmarks" / "random_returns.json"
-#: The method whose median final return scores 1 under ``normalisation="random_oracle"``
-ORACLE = "rl_mdp"
 #: The methods a user would run instead of A2D on the view alone: A2D's targets compare it with the best of them
 VIEW_BASELINES = ("ppo_view", "recurrent_ppo")
-
-
-def method_of(folder: str) -> str:
-    """The method of a run folder's name (``method@key=value@...``)."""
-    return folder.split("@")[0]
 
 
 def _recorded_overrides(run: dict[str, Any]) -> list[tuple[str, Any]]:
@@ -170,41 +162,6 @@ def _stale_cell(runs: list[dict[str, Any]]) -> str:
     return f"{count}/{len(runs)}" if count else "—"
 
 
-def env_scale(
-    family: Family, env: str, groups: dict[str, list[dict[str, Any]]], random_returns: dict[str, float]
-) -> tuple[float, float] | None:
-    """The returns that score 0 and 1 on ``env`` (``family.normalisation``): its return range, or the random
-    policy's mean return and the oracle's median final return; ``None`` where one of them is not known."""
-    if family.normalisation == "return_range":
-        return family.envs[env].return_range
-    oracle = [
-        run["result"][family.report_metric]
-        for folder, runs in groups.items()
-        if method_of(folder) == ORACLE and "@" not in folder
-        for run in runs
-        if run["result"] is not None
-    ]
-    if env not in random_returns or not oracle:
-        return None
-    low, high = random_returns[env], float(np.median(oracle))
-    return (low, high) if high > low else None
-
-
-def _scale_words(
-    family: Family, env: str, scale: tuple[float, float] | None, groups: dict[str, list[dict[str, Any]]],
-    random_returns: dict[str, float],
-) -> str:  # fmt: skip
-    if family.normalisation == "return_range":
-        return f"returns in [{scale[0]:g}, {scale[1]:g}]" if scale else "return range not known"
-    if scale is not None:
-        return f"normalised from the random policy's {scale[0]:.3g} to the oracle's median {scale[1]:.3g}"
-    if env not in random_returns:
-        return "not normalised: the random policy's return is missing (python benchmarks/random_returns.py)"
-    if not any(method_of(folder) == ORACLE for folder in groups):
-        return "not normalised: the oracle (RL (MDP)) has no finished run"
-    return f"not normalised: the oracle's median is not above the random policy's {random_returns[env]:.3g}"
-
-
 def _median_wall_clock(runs: Sequence[dict[str, Any]]) -> float | None:
     seconds = [run["result"]["wall_clock_s"] for run in runs if run["result"] and "wall_clock_s" in run["result"]]
     return float(np.median(seconds)) if seconds else None
@@ -247,7 +204,7 @@ def external_table(
     wall_clock = family.normalisation != "return_range"
     wall_clock_columns = " | training wall-clock to it, median (s) | wall-clock, median (s)" if wall_clock else ""
     lines = [
-        f"## {env} (`{config.env_id}`, {_scale_words(family, env, scale, groups, random_returns or {})})",
+        f"## {env} (`{config.env_id}`, {scale_words(family, env, scale, groups, random_returns or {})})",
         "",
         *reference_line,
         "| method | seeds | final return, median [25 %, 75 %] | per seed "
@@ -459,29 +416,6 @@ def read_drivers(path: Path) -> list[dict[str, Any]]:
     if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows):
         raise SystemExit(f"{path}: not a JSON list of rows; write it again with python benchmarks/drivers.py")
     return rows
-
-
-def read_random_returns(path: Path, suite: str) -> dict[str, float]:
-    """``env -> the random policy's mean return`` on the envs of ``suite`` in ``path`` (the rows of
-    ``benchmarks/random_returns.py``), empty if the file is missing.
-
-    :raises SystemExit: naming the file and the command that writes it, if it is not such a file
-    """
-    if not path.is_file():
-        return {}
-    fix = "write it again with python benchmarks/random_returns.py"
-    try:
-        record = json.loads(path.read_bytes())
-        rows = [row for row in record["rows"] if row["suite"] == suite]
-        returns = {row["env"]: float(row["mean_return"]) for row in rows}
-        env_ids = {row["env"]: row["env_id"] for row in rows}
-    except (ValueError, KeyError, TypeError) as error:
-        raise SystemExit(f"{path}: not the random policy's returns ({error!r}); {fix}") from None
-    envs = FAMILIES[suite].envs
-    moved = [f"{env} ({env_id})" for env, env_id in env_ids.items() if env in envs and envs[env].env_id != env_id]
-    if moved:
-        raise SystemExit(f"{path}: measured on other ids than the {suite} suite's: {', '.join(moved)}; {fix}")
-    return returns
 
 
 def report_parser() -> argparse.ArgumentParser:

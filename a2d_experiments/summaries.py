@@ -18,6 +18,11 @@ from typing import Any
 import numpy as np
 
 
+def method_of(folder: str) -> str:
+    """The method of a run folder's name (``method@key=value@...``)."""
+    return folder.split("@")[0]
+
+
 def quartiles(values: Sequence[float], digits: int = 2) -> str:
     """``median [25 %, 75 %]`` of ``values`` (NaN left out), or ``—``."""
     values = [value for value in values if value == value]

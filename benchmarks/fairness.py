@@ -20,7 +20,7 @@ from pathlib import Path
 
 from a2d_experiments import storage
 from a2d_experiments.families import FAMILIES
-from a2d_experiments.report import method_of
+from a2d_experiments.summaries import method_of
 
 
 def at_points(results: Path, points: list[int]) -> tuple[dict[tuple[str, str], list[list[float]]], set[str]]:

@@ -25,7 +25,7 @@ import numpy as np
 import a2d_envs  # noqa: F401  (registers the ids)
 from a2d_experiments.families import FAMILIES
 from a2d_experiments.provenance import provenance
-from a2d_experiments.report import RANDOM_RETURNS_FILE
+from a2d_experiments.scales import RANDOM_RETURNS_FILE
 from a2d_experiments.storage import atomic_write
 
 

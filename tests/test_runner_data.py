@@ -562,7 +562,7 @@ def test_the_committed_random_returns_cover_every_env_they_normalise():
     policy, measured on today's id, with its provenance; the popgym suite's tasks are the registered ones."""
     from a2d_envs.popgym_tasks import POPGYM_TASKS
     from a2d_experiments.families import POPGYM_SUITE_TASKS
-    from a2d_experiments.report import RANDOM_RETURNS_FILE, read_random_returns
+    from a2d_experiments.scales import RANDOM_RETURNS_FILE, read_random_returns
 
     path = Path(__file__).resolve().parent.parent / RANDOM_RETURNS_FILE
     record = json.loads(path.read_text())
