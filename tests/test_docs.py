@@ -467,16 +467,17 @@ def test_environments_page_lists_every_registered_id():
 
 
 #: A command line of the package's tools, with its continuation lines
-_COMMAND = re.compile(r"python -m sb3_a2d\.(?P<tool>[a-z_.]+)(?P<args>(?:[^\n\\]|\\\n)*)")
+_COMMAND = re.compile(r"python -m (?:sb3_a2d\.(?P<tool>[a-z_.]+)|a2d_experiments)(?P<args>(?:[^\n\\]|\\\n)*)")
 
 
 def commands(tool_pattern: str) -> list[tuple[str, list[str]]]:
-    """``(where, arguments)`` of every ``python -m sb3_a2d.<tool> ...`` command of the docs whose tool matches."""
+    """``(where, arguments)`` of every ``python -m sb3_a2d.<tool> ...`` command of the docs whose tool matches (the
+    experiment runner, ``python -m a2d_experiments``, is the tool ``experiments``)."""
     found = []
     for page in pages():
         text = page_text(page)
         for match in _COMMAND.finditer(text):
-            if re.fullmatch(tool_pattern, match.group("tool")):
+            if re.fullmatch(tool_pattern, match.group("tool") or "experiments"):
                 line = text.count("\n", 0, match.start()) + 1
                 arguments = match.group("args").replace("\\\n", " ").split("`")[0].split()
                 found.append((f"{shown(page)}:{line}", arguments))
