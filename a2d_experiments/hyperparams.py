@@ -45,7 +45,7 @@ class Resolved:
                     "n_envs": config.n_envs,
                     "env_kwargs": config.env_kwargs,
                     "normalize": config.normalize,
-                    "normalize_kwargs": config.normalize_kwargs,
+                    "normalize_kwargs": effective_normalize_kwargs(config),
                     "frame_stack": config.frame_stack,
                     "env_wrapper": config.env_wrapper,
                     "vec_env_wrapper": config.vec_env_wrapper,
@@ -53,6 +53,30 @@ class Resolved:
             ),
             "env_registration": env_registration(config.env_id),
         }
+
+
+def effective_normalize_kwargs(config: Any) -> dict[str, Any]:
+    """``VecNormalize``'s arguments as the run's env gets them: where the entry names no ``norm_obs_keys``, the zoo
+    fills in the observation's non-image keys when it makes the env (:func:`sb3_a2d.zoo.default_norm_obs_keys`),
+    which only the env's observation space can tell; a record made before or after the env was made is the same.
+
+    :param config: A :class:`sb3_a2d.zoo.ZooConfig`
+    """
+    kwargs = dict(config.normalize_kwargs)
+    if not config.normalize or "norm_obs_keys" in kwargs:
+        return kwargs
+    import gymnasium as gym
+    from gymnasium import spaces
+
+    from sb3_a2d.zoo import default_norm_obs_keys
+
+    env = gym.make(config.env_id, **config.env_kwargs)
+    try:
+        if isinstance(env.observation_space, spaces.Dict):
+            kwargs["norm_obs_keys"] = default_norm_obs_keys(env.observation_space)
+    finally:
+        env.close()
+    return kwargs
 
 
 def env_registration(env_id: str) -> dict[str, Any]:

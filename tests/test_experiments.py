@@ -634,3 +634,18 @@ def test_methods_that_start_from_an_expert_refuse_normalised_entries(tmp_path):
             )
         )  # fmt: skip
     assert "ail" not in FAMILIES["control"].methods
+
+
+def test_a_normalised_entry_records_the_keys_its_env_normalises(tmp_path):
+    """The zoo fills VecNormalize's ``norm_obs_keys`` with the non-image keys when it makes the env: what a run
+    records after making it and what today's entry resolves to without an env are the same, so a finished run on a
+    normalised entry is not stale for it."""
+    pytest.importorskip("mujoco")
+    resolved = resolve("control", "HopperP", "a2d")
+    before = resolved.record()["env_settings"]["normalize_kwargs"]
+    resolved.config.make_vec_env(n_envs=1).close()
+    assert resolved.config.normalize_kwargs == {"norm_obs_keys": ["state", "view"]}  # what making the env filled in
+    assert resolved.record()["env_settings"]["normalize_kwargs"] == before == {"norm_obs_keys": ["state", "view"]}
+    # The image keys are left out where there are any
+    rgb = resolve("external", "LavaGapS7-RGB", "a2d", (("normalize", True),)).record()["env_settings"]
+    assert rgb["normalize_kwargs"] == {"norm_obs_keys": ["state"]}

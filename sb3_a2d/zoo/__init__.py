@@ -18,7 +18,11 @@ from sb3_a2d.zoo.config import (  # noqa: E402
     load_hyperparameters,
     load_zoo_config,
 )
-from sb3_a2d.zoo.experiment import A2DExperimentManager, evaluates_stochastically  # noqa: E402
+from sb3_a2d.zoo.experiment import (  # noqa: E402
+    A2DExperimentManager,
+    default_norm_obs_keys,
+    evaluates_stochastically,
+)
 from sb3_a2d.zoo.registry import ZOO_ALGORITHMS, ZOO_SAMPLERS, register_zoo_algorithms  # noqa: E402
 from sb3_a2d.zoo.sampler import convert_a2d_params, sample_a2d_params, sample_a2d_trpo_params  # noqa: E402
 
@@ -30,6 +34,7 @@ __all__ = [
     "config_folder",
     "convert_a2d_params",
     "default_config_file",
+    "default_norm_obs_keys",
     "evaluates_stochastically",
     "load_hyperparameters",
     "load_zoo_config",

@@ -22,6 +22,12 @@ STOCHASTIC_EVAL_ENTRY_POINTS = ("a2d_envs.gridworlds:",)
 FINAL_EVAL_EPISODES = 100
 
 
+def default_norm_obs_keys(observation_space: spaces.Dict) -> list[str]:
+    """The keys ``VecNormalize`` normalises where an entry's ``normalize`` names none: every key but the images,
+    which a CNN reads as ``uint8``."""
+    return [key for key, space in observation_space.spaces.items() if not is_image_space(space)]
+
+
 def evaluates_stochastically(env_id: str) -> bool:
     """Whether the zoo evaluates policies on ``env_id`` with stochastic actions (the gridworlds: yes)."""
     entry_point = ExperimentManager.entry_point(env_id)
@@ -80,9 +86,7 @@ class A2DExperimentManager(ExperimentManager):
             image_keys = [key for key, space in env.observation_space.spaces.items() if is_image_space(space)]
             norm_obs_keys = self.normalize_kwargs.get("norm_obs_keys")
             if norm_obs_keys is None:
-                self.normalize_kwargs["norm_obs_keys"] = [
-                    key for key in env.observation_space.spaces if key not in image_keys
-                ]
+                self.normalize_kwargs["norm_obs_keys"] = default_norm_obs_keys(env.observation_space)
             elif any(key in image_keys for key in norm_obs_keys):
                 raise ValueError(
                     f"normalize names the image key(s) {[key for key in norm_obs_keys if key in image_keys]} in "
