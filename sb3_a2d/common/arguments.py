@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 import numpy as np
 from gymnasium import spaces
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
 
 from sb3_a2d.common.asymmetric.keys import (
@@ -29,6 +28,7 @@ from sb3_a2d.common.asymmetric.keys import (
 from sb3_a2d.common.data_checks import (
     check_observation_spaces,
 )
+from sb3_a2d.common.mixin import AlgorithmMixin
 from sb3_a2d.common.save_util import expert_from_file
 from sb3_a2d.common.validation import (
     ENT_COEF_RULE,
@@ -74,11 +74,7 @@ def full_signature(cls: type) -> inspect.Signature:
     return own.replace(parameters=[*declared, *forwarded, *tail])
 
 
-# At run time the mixin sits before OnPolicyAlgorithm in an algorithm's bases; for the type checker it is one
-_Base = OnPolicyAlgorithm if TYPE_CHECKING else object
-
-
-class A2DArguments(_Base):  # type: ignore[misc,valid-type]
+class A2DArguments(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """The argument handling of the A2D algorithms (a mixin of :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`):
     arguments refused with a hint, the keys' checks, the rules' application, the checks of the policy classes, and
     the pretrained expert's loading."""

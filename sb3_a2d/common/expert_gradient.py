@@ -18,12 +18,12 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import Distribution
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer
 from sb3_a2d.common.asymmetric.policies import action_kl, distribution_from_params
 from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
 from sb3_a2d.common.data_checks import raise_non_finite_gradient
+from sb3_a2d.common.mixin import AlgorithmMixin
 from sb3_a2d.common.validation import ADAPTIVE_DIVERGENCE_COEF_RANGE
 
 if TYPE_CHECKING:
@@ -31,11 +31,8 @@ if TYPE_CHECKING:
 
     from sb3_a2d.common.validation import CheckedSchedule
 
-# At run time the mixin sits before OnPolicyAlgorithm in an algorithm's bases; for the type checker it is one
-_Base = OnPolicyAlgorithm if TYPE_CHECKING else object
 
-
-class ExpertGradient(_Base):  # type: ignore[misc,valid-type]
+class ExpertGradient(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """The importance-weighted advantages, the divergence term and the gradient clipping of an A2D algorithm."""
 
     normalize_advantage: bool

@@ -10,19 +10,16 @@ from collections import deque
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.utils import explained_variance
 
 from sb3_a2d.common.asymmetric.buffers import A2DRolloutBuffer
+from sb3_a2d.common.mixin import AlgorithmMixin
 
 if TYPE_CHECKING:
     from sb3_a2d.common.value_fit import TraineeValueFit
 
-# At run time the mixin sits before OnPolicyAlgorithm in an algorithm's bases; for the type checker it is one
-_Base = OnPolicyAlgorithm if TYPE_CHECKING else object
 
-
-class A2DLogs(_Base):  # type: ignore[misc,valid-type]
+class A2DLogs(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """The trainee's own episode statistics and the iteration's ``train/`` records of an A2D algorithm."""
 
     beta: float

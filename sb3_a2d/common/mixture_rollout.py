@@ -16,7 +16,6 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.type_aliases import PyTorchObs
 from stable_baselines3.common.vec_env import VecEnv
 
@@ -28,6 +27,7 @@ from sb3_a2d.common.asymmetric.policies import (
     latent_and_value_from_features,
 )
 from sb3_a2d.common.data_checks import check_finite_inputs, check_finite_outputs
+from sb3_a2d.common.mixin import AlgorithmMixin
 from sb3_a2d.common.validation import checked_beta
 
 if TYPE_CHECKING:
@@ -51,11 +51,7 @@ def mixture_log_prob(expert_log_prob: th.Tensor, trainee_log_prob: th.Tensor, be
     return th.logaddexp(expert_log_prob + np.log(beta), trainee_log_prob + np.log1p(-beta))
 
 
-# At run time the mixin sits before OnPolicyAlgorithm in an algorithm's bases; for the type checker it is one
-_Base = OnPolicyAlgorithm if TYPE_CHECKING else object
-
-
-class MixtureRollout(_Base):  # type: ignore[misc,valid-type]
+class MixtureRollout(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """The rollout under the mixture pi_beta of an A2D algorithm: SB3's ``collect_rollouts``, which runs
     ``gather_under_mixture``, the buffers it fills, what it computes at each step and beta's schedule."""
 

@@ -11,19 +11,16 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import torch as th
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
 from sb3_a2d.common.asymmetric.buffers import ImitationBuffer
 from sb3_a2d.common.asymmetric.policies import action_kl
+from sb3_a2d.common.mixin import AlgorithmMixin
 
 if TYPE_CHECKING:
     from sb3_a2d.common.asymmetric.policies import A2DPolicy
 
-# At run time the mixin sits before OnPolicyAlgorithm in an algorithm's bases; for the type checker it is one
-_Base = OnPolicyAlgorithm if TYPE_CHECKING else object
 
-
-class TraineeProjection(_Base):  # type: ignore[misc,valid-type]
+class TraineeProjection(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """The imitation loss and the divergence F(psi) over the imitation buffer D of an A2D algorithm."""
 
     imitation_batch_size: int

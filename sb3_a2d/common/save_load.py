@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
-from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.type_aliases import GymEnv
 
@@ -25,6 +24,7 @@ from sb3_a2d.common import export as trainee_export
 from sb3_a2d.common.data_checks import (
     check_finite_parameters,
 )
+from sb3_a2d.common.mixin import AlgorithmMixin
 from sb3_a2d.common.save_util import (
     ParameterMismatchError,
     check_model_file,
@@ -45,11 +45,8 @@ if TYPE_CHECKING:
 
 SelfA2DSaveLoad = TypeVar("SelfA2DSaveLoad", bound="A2DSaveLoad")
 
-# At run time the mixin sits before OnPolicyAlgorithm in an algorithm's bases; for the type checker it is one
-_Base = OnPolicyAlgorithm if TYPE_CHECKING else object
 
-
-class A2DSaveLoad(_Base):  # type: ignore[misc,valid-type]
+class A2DSaveLoad(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """Saving, loading and exporting an A2D model."""
 
     use_q: bool
