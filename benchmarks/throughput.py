@@ -10,7 +10,9 @@ Two pairs, in one run:
 
 PPO reads only the image (the trainee's view); A2D additionally runs its expert (on ``state`` and, as it reads the
 trainee's keys by default, on the image through a network of its own), the trainee's value function and the
-projection. ``--passes`` also counts, per env step, the images each image network
+projection. ``--control`` adds the same pair on the control suite's Hopper (joint positions over 4 frames), built
+as that suite builds them: small MLPs, where the cost is the rest of A2D's iteration. ``--passes`` also counts,
+per env step, the images each image network
 runs over at the defaults, forward only and forward with a backward pass (counted, not timed: they follow from
 the settings and explain the defaults' ratio). ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
 against the number of envs (with the entry's interactions per iteration) and the minibatch size, for picking
@@ -19,6 +21,7 @@ settings on another machine. The load average is printed: compare numbers from o
     python benchmarks/throughput.py --steps 8192
     python benchmarks/throughput.py --steps 8192 --scale
     python benchmarks/throughput.py --steps 8192 --passes
+    python benchmarks/throughput.py --steps 40960 --control
 """
 
 import argparse
@@ -53,9 +56,10 @@ def steps_per_second(model: Any, steps: int) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def zoo_model(method: str, **overrides: Any) -> Any:
-    """The gridworld suite's ``method`` on Tiger Door, as the runner builds it (``overrides`` as ``--set``)."""
-    resolved = resolve("gridworld", "TigerDoor", method, tuple(overrides.items()))
+def zoo_model(method: str, suite: str = "gridworld", env: str = "TigerDoor", **overrides: Any) -> Any:
+    """A suite's ``method`` on one of its envs (the gridworld suite's Tiger Door by default), as the runner builds
+    it (``overrides`` as ``--set``)."""
+    resolved = resolve(suite, env, method, tuple(overrides.items()))
     env = resolved.config.make_vec_env(seed=0)
     return rl_zoo3.ALGOS[resolved.algo](env=env, seed=0, device="cpu", verbose=0, **resolved.hyperparams)
 
@@ -102,6 +106,12 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch threads (the runner uses 1 per run)")
     parser.add_argument("--scale", action="store_true", help="also A2D (Image) against env count and minibatch")
     parser.add_argument("--passes", action="store_true", help="also count the defaults' image-network passes")
+    parser.add_argument(
+        "--control",
+        action="store_true",
+        help="also the control suite's Hopper (positions over 4 frames, VecNormalize, 8 envs x 256 steps): A2D at its "
+        "constructor's defaults against PPO on the view, as the suite runs them (the mujoco extra)",
+    )
     parser.add_argument("--write", type=Path, default=None, help="also write the printed lines to this file")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
@@ -135,6 +145,16 @@ def main() -> None:
             f"PPO {passes_text(ppo_passes, 'policy')}; A2D's expert {passes_text(a2d_passes, 'expert')}, "
             f"trainee {passes_text(a2d_passes, 'trainee')}")  # fmt: skip
 
+    if args.control:
+        # Small MLPs and no image: what A2D adds to PPO's iteration is the rest of it (the expert's update, the value
+        # fit, the projection), not a second encoder
+        hopper = {
+            method: steps_per_second(zoo_model(method, "control", "HopperP"), args.steps)
+            for method in ("ppo_view", "a2d")
+        }
+        ratio = hopper["a2d"] / hopper["ppo_view"]
+        say(f"control, HopperP (4 frames, VecNormalize, 8 envs x 256 steps): PPO (view) {hopper['ppo_view']:7.1f}, "
+            f"A2D {hopper['a2d']:7.1f} env-steps/s, ratio A2D / PPO = {ratio:.2f}")  # fmt: skip
     if args.scale:
         entry = resolve("gridworld", "TigerDoor", "a2d_image")
         iteration = entry.config.n_envs * entry.hyperparams["n_steps"]
