@@ -16,7 +16,7 @@ value fit (:mod:`sb3_a2d.common.value_fit`) and the checks of the data the netwo
 
 from collections import deque
 from collections.abc import Callable, Sequence
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
@@ -50,14 +50,11 @@ from sb3_a2d.common.validation import (
     A2D_RULES,
     Rule,
     checked_schedule,
-    checked_total_timesteps,
     flag,
     key_tuple,
     optional_key_tuple,
 )
 from sb3_a2d.common.value_fit import TraineeValueFit
-
-SelfA2DAlgorithm = TypeVar("SelfA2DAlgorithm", bound="A2DAlgorithm")
 
 
 class A2DAlgorithm(
@@ -489,26 +486,6 @@ class A2DAlgorithm(
         self._log_iteration()
         self._n_iterations += 1
         self.beta = self._next_beta()
-
-    def learn(
-        self: SelfA2DAlgorithm,
-        total_timesteps: int,
-        callback: Any = None,
-        log_interval: int = 1,
-        tb_log_name: str | None = None,
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SelfA2DAlgorithm:
-        """SB3's ``learn``, after checking ``total_timesteps`` (a whole number >= 1); TensorBoard runs are named
-        after the class (``A2D_1``, ``A2DTRPO_1``, ...) unless ``tb_log_name`` says otherwise."""
-        return super().learn(
-            total_timesteps=checked_total_timesteps(total_timesteps, type(self).__name__),
-            callback=callback,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name or type(self).__name__,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
 
     # ----- deployment and saving -----
 

@@ -36,6 +36,7 @@ from sb3_a2d.common.validation import (
     as_schedule,
     check_arguments,
     checked_beta,
+    checked_total_timesteps,
     divergence_coefficient,
     key_tuple,
     optional_key_tuple,
@@ -76,8 +77,8 @@ def full_signature(cls: type) -> inspect.Signature:
 
 class A2DArguments(AlgorithmMixin):  # type: ignore[misc,valid-type]
     """The argument handling of the A2D algorithms (a mixin of :class:`~sb3_a2d.common.a2d_algorithm.A2DAlgorithm`):
-    arguments refused with a hint, the keys' checks, the rules' application, the checks of the policy classes, and
-    the pretrained expert's loading."""
+    arguments refused with a hint, the keys' checks, the rules' application, the checks of the policy classes,
+    the pretrained expert's loading, and the check of ``learn``'s ``total_timesteps``."""
 
     #: Arguments this class refuses with a hint, because another class takes them or they were renamed:
     #: name -> the sentence that says what to pass instead
@@ -277,3 +278,23 @@ class A2DArguments(AlgorithmMixin):  # type: ignore[misc,valid-type]
         """The keys each network reads (:func:`~sb3_a2d.common.asymmetric.keys.a2d_network_keys`); the policy is
         built with them and holds them (``policy.keys``)."""
         return a2d_network_keys(self.expert_keys, self.trainee_keys, self.expert_reads_trainee_keys)
+
+    def learn(
+        self: SelfA2DArguments,
+        total_timesteps: int,
+        callback: Any = None,
+        log_interval: int = 1,
+        tb_log_name: str | None = None,
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfA2DArguments:
+        """SB3's ``learn``, after checking ``total_timesteps`` (a whole number >= 1); TensorBoard runs are named
+        after the class (``A2D_1``, ``A2DTRPO_1``, ...) unless ``tb_log_name`` says otherwise."""
+        return super().learn(
+            total_timesteps=checked_total_timesteps(total_timesteps, type(self).__name__),
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name or type(self).__name__,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
