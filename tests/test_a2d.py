@@ -999,6 +999,50 @@ def test_divergence_is_measured_on_the_newest_rollout():
     assert kl_newest != pytest.approx(kl_all, rel=1e-3)
 
 
+@pytest.mark.parametrize("env_id", ["discrete", "box"])
+def test_rollout_at_beta_zero_computes_the_experts_quantities_after_it(env_id):
+    """At beta = 0 the expert's log probabilities and values are computed for the whole rollout after it, batched:
+    they equal SB3's own evaluation of the expert on each step's observation and action."""
+    env, keys = (tiger_door(), ("compact",)) if env_id == "discrete" else (TargetReachEnv("box"), ("obs",))
+    model = A2D("MultiInputPolicy", env, **{**COMPACT, "trainee_keys": keys}, beta=0.0, seed=0)
+    sharpen(model.expert)
+    fresh_rollout(model)
+    buffer = model.rollout_buffer
+    expert_keys = model.policy.keys["expert"]
+    for step in range(0, model.n_steps, 7):
+        obs = {key: th.as_tensor(buffer.observations[key][step]) for key in expert_keys}
+        actions = th.as_tensor(buffer.actions[step])
+        actions = actions.squeeze(-1) if env_id == "discrete" else actions
+        with th.no_grad():
+            values, log_prob, _ = model.expert.evaluate_actions(obs, actions)
+        np.testing.assert_allclose(buffer.expert_log_probs[step], log_prob.numpy(), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(buffer.expert_values[step], values.flatten().numpy(), rtol=1e-5, atol=1e-6)
+    assert np.ptp(buffer.expert_log_probs) > 0 and np.ptp(buffer.expert_values) > 0  # not the placeholders
+    # At beta = 0 the mixture is the trainee
+    np.testing.assert_array_equal(buffer.log_probs, buffer.trainee_log_probs)
+    np.testing.assert_array_equal(buffer.values, buffer.trainee_values)
+
+
+def test_projection_reads_the_experts_labels_computed_once():
+    """The labels computed once for the projection are the expert's labels of each minibatch, and F(psi) from them
+    is F(psi) computed afresh."""
+    model = A2D("MultiInputPolicy", tiger_door(), **COMPACT, seed=0)
+    sharpen(model.expert)
+    fresh_rollout(model)
+    fresh_rollout(model)
+    labels = model.expert_labels(batch_size=50)  # batches that do not divide D
+    assert labels.shape == (model.imitation_buffer.size(), 4)
+    for batch in model._imitation_batches(labels):
+        with th.no_grad():
+            expected = model.policy.expert_distribution(batch.observations).distribution.logits
+        actual = th.log_softmax(batch.expert_params, dim=-1)
+        assert th.allclose(actual, expected, atol=1e-6)
+    assert model.divergence_on_buffer(expert_labels=labels) == pytest.approx(model.divergence_on_buffer(), rel=1e-6)
+    # Labels are the expert's now: after the expert moves, those computed before are stale
+    model.train()
+    assert not th.allclose(model.expert_labels(), labels)
+
+
 def test_kl_projection_reduces_divergence():
     """The projection step alone (expert frozen) drives F(psi) to ~0 on a fixed D when the trainee sees enough."""
     model = A2D(

@@ -461,11 +461,11 @@ def test_divergence_of_a_box_action_sums_over_its_dimensions(algo):
     model.learn(64)  # two iterations: rollouts, projections and F on D
     assert math.isfinite(model.divergence) and model.divergence > 0
     if algo is A2D:
-        batch = next(model.imitation_buffer.get(16))
-        expert = model.policy.expert_distribution(batch).distribution
-        trainee = model.policy.trainee_distribution(batch).distribution
+        batch = next(model._imitation_batches())
+        expert = model.policy.expert_distribution(batch.observations).distribution
+        trainee = model.policy.trainee_distribution(batch.observations).distribution
         per_dimension = th.distributions.kl_divergence(expert, trainee)
-        assert per_dimension.shape == (16, 2)
+        assert per_dimension.shape == (len(batch.expert_params), 2)
         with th.no_grad():
             assert th.allclose(model.imitation_loss(batch), per_dimension.sum(dim=1).mean())
 

@@ -404,6 +404,8 @@ class A2DAlgorithm(
             self._last_episode_starts = dones
 
         assert isinstance(new_obs, dict)
+        if self.beta <= 0.0:
+            self._complete_expert_quantities(rollout_buffer)
         with th.no_grad():
             last_obs = {key: new_obs[key] for key in used_keys}
             last_values = self._last_mixture_values(obs_as_tensor(last_obs, self.device), dones)
@@ -452,13 +454,15 @@ class A2DAlgorithm(
         """Step 3 (Algorithm 1, line 12): the AIL step, eq. ``variational:gradient``.
 
         Minimise F(psi) = E_D[KL(pi_theta(.|s) || pi_psi(.|b))] over the imitation buffer for ``imitation_epochs``
-        passes, the expert's labels recomputed now and detached; then measure F(psi) over D into ``divergence``.
+        passes, the expert's labels computed once for the step and detached; then measure F(psi) over D into
+        ``divergence``.
         """
         self.policy.set_training_mode(True)
         losses = []
         params = actor_parameters(self.trainee)
+        expert_labels = self.expert_labels()  # the expert does not move in this step
         for _ in range(self.imitation_epochs):
-            for batch in self._imitation_batches():
+            for batch in self._imitation_batches(expert_labels):
                 loss = self.imitation_loss(batch)
                 self.imitation_optimizer.zero_grad()
                 loss.backward()
@@ -466,7 +470,7 @@ class A2DAlgorithm(
                 self.imitation_optimizer.step()
                 losses.append(loss.item())
         self.logger.record("train/imitation_loss", np.mean(losses) if losses else np.nan)
-        self.divergence = self.divergence_on_buffer()
+        self.divergence = self.divergence_on_buffer(expert_labels=expert_labels)
 
     # ----- the loop -----
 

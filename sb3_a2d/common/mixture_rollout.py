@@ -110,13 +110,19 @@ class MixtureRollout(AlgorithmMixin):  # type: ignore[misc,valid-type]
         check_finite_inputs(type(self).__name__, observation, rewards, self.policy.keys.all_keys, self.num_timesteps)
 
     def _act_under_mixture(self, obs: PyTorchObs) -> tuple[th.Tensor, dict[str, Any]]:
-        """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities."""
-        expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
+        """Sample a ~ pi_beta for a batch of full observations; return it with both policies' quantities.
+
+        At beta = 0 the expert does not act, and nothing of it is needed before the rollout ends: its log
+        probabilities and values are left at 0 here and computed for the whole rollout at once by
+        :meth:`_complete_expert_quantities`, batched, which costs a fraction of a network pass per step."""
         trainee_latent, trainee_value, trainee_features = self._trainee_latent_and_value(
             self.policy.trainee_observation(obs)
         )
-        expert_params = action_distribution_params(self.expert, expert_latent)
         trainee_params = action_distribution_params(self.trainee, trainee_latent)
+        if self.beta <= 0.0:
+            return self._act_as_trainee(trainee_params, trainee_value, trainee_features)
+        expert_latent, expert_value = latent_and_value(self.expert, self.policy.expert_observation(obs))
+        expert_params = action_distribution_params(self.expert, expert_latent)
         if self.check_finite:
             outputs = {"expert": expert_params, "trainee": trainee_params}
             check_finite_outputs(type(self).__name__, outputs, self._networks(), self.num_timesteps)
@@ -152,6 +158,63 @@ class MixtureRollout(AlgorithmMixin):  # type: ignore[misc,valid-type]
             "trainee_distribution_params": trainee_params,
             "trainee_features": trainee_features,
         }
+
+    def _act_as_trainee(
+        self, trainee_params: th.Tensor, trainee_value: th.Tensor, trainee_features: th.Tensor | None
+    ) -> tuple[th.Tensor, dict[str, Any]]:
+        """The step of :meth:`_act_under_mixture` at beta = 0: a ~ pi_psi, sampled as the mixture samples it (the
+        same draws of the generator), the expert's quantities left to :meth:`_complete_expert_quantities`."""
+        if self.check_finite:
+            check_finite_outputs(type(self).__name__, {"trainee": trainee_params}, self._networks(), self.num_timesteps)
+        if isinstance(self.action_space, spaces.Discrete):
+            trainee_log_probs = th.log_softmax(trainee_params, dim=-1)
+            actions = th.multinomial(th.exp(trainee_log_probs), 1)
+            trainee_log_prob = trainee_log_probs.gather(1, actions).flatten()
+            actions = actions.flatten()
+        else:
+            trainee_dist = distribution_from_params(self.trainee, trainee_params)
+            actions = trainee_dist.get_actions()
+            trainee_log_prob = trainee_dist.log_prob(actions)
+        deferred = th.zeros_like(trainee_value)
+        return actions, {
+            "expert_log_prob": deferred,
+            "trainee_log_prob": trainee_log_prob,
+            "mixture_log_prob": trainee_log_prob,
+            "expert_value": deferred,
+            "trainee_value": trainee_value,
+            "mixture_value": trainee_value,
+            "trainee_distribution_params": trainee_params,
+            "trainee_features": trainee_features,
+        }
+
+    def _complete_expert_quantities(self, rollout_buffer: A2DRolloutBuffer, batch_size: int = 256) -> None:
+        """After a rollout at beta = 0: log pi_theta(a | s) of the actions taken and V_theta(s), for every step at
+        once, in batches of ``batch_size`` rows (the expert did not move during the rollout, so they are what each
+        step would have computed); checked for NaN and infinity as a step checks them."""
+        n_steps, n_envs = rollout_buffer.buffer_size, rollout_buffer.n_envs
+        observations = {
+            key: rollout_buffer.observations[key].reshape(n_steps * n_envs, *rollout_buffer.observations[key].shape[2:])
+            for key in self.policy.keys["expert"]
+        }
+        actions = rollout_buffer.actions.reshape(n_steps * n_envs, -1)
+        log_probs, values = [], []
+        with th.no_grad():
+            for start in range(0, n_steps * n_envs, batch_size):
+                rows = slice(start, start + batch_size)
+                obs = {key: th.as_tensor(value[rows], device=self.device) for key, value in observations.items()}
+                latent, value = latent_and_value(self.expert, obs)
+                params = action_distribution_params(self.expert, latent)
+                if self.check_finite:
+                    check_finite_outputs(type(self).__name__, {"expert": params}, self._networks(), self.num_timesteps)
+                action = th.as_tensor(actions[rows], device=self.device)
+                if isinstance(self.action_space, spaces.Discrete):
+                    log_prob = th.log_softmax(params, dim=-1).gather(1, action.long()).flatten()
+                else:
+                    log_prob = distribution_from_params(self.expert, params).log_prob(action)
+                log_probs.append(log_prob)
+                values.append(value.flatten())
+        rollout_buffer.expert_log_probs[:] = th.cat(log_probs).cpu().numpy().reshape(n_steps, n_envs)
+        rollout_buffer.expert_values[:] = th.cat(values).cpu().numpy().reshape(n_steps, n_envs)
 
     def _trainee_latent_and_value(self, trainee_obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
         """The trainee's actor latent, V_psi(b) and, if the rollout buffer stores them, its features at a rollout

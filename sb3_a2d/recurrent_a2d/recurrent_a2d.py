@@ -189,9 +189,13 @@ class RecurrentA2D(A2D):
 
     # ----- step 3: project the trainee over sequences -----
 
-    def _imitation_batches(self) -> Iterator[ImitationSequenceSamples]:
+    def expert_labels(self, batch_size: int = 256) -> None:
+        """None: each minibatch of sequences labels its own steps (:meth:`imitation_loss`)."""
+        return None
+
+    def _imitation_batches(self, expert_labels: th.Tensor | None = None) -> Iterator[ImitationSequenceSamples]:
         """One pass over D's sequences of at most ``imitation_sequence_length`` steps, never across an episode start,
-        ``imitation_batch_size // imitation_sequence_length`` sequences per minibatch."""
+        ``imitation_batch_size // imitation_sequence_length`` sequences per minibatch (``expert_labels``: unused)."""
         return self.imitation_buffer.get(self.imitation_batch_size, self.imitation_sequence_length)
 
     def imitation_loss(self, batch: ImitationSequenceSamples) -> th.Tensor:
@@ -205,11 +209,12 @@ class RecurrentA2D(A2D):
         kl = action_kl(expert_distribution, trainee_distribution)
         return th.sum(batch.mask * kl) / th.sum(batch.mask)
 
-    def divergence_on_buffer(self, batch_size: int = 256) -> float:
+    def divergence_on_buffer(self, batch_size: int = 256, expert_labels: th.Tensor | None = None) -> float:
         """F(psi) along D's timelines, each run whole through the trainee's LSTM from its oldest stored state (reset
         at episode starts); the LSTM states met on the way replace the stored ones.
 
         :param batch_size: Unused: each timeline runs in one pass
+        :param expert_labels: Unused: the expert labels the timelines now
         """
         if self.imitation_buffer.size() == 0:
             return float("nan")

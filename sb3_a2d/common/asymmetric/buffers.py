@@ -223,6 +223,14 @@ class ImitationBuffer:
         :param shuffle: Whether the minibatches are drawn in a random order
         :param newest: If given, only the newest this many observations (all of D if it holds fewer)
         """
+        for batch in self.index_batches(batch_size, shuffle, newest):
+            yield self.observations_at(batch)
+
+    def index_batches(
+        self, batch_size: int | None = None, shuffle: bool = True, newest: int | None = None
+    ) -> Generator[np.ndarray, None, None]:
+        """The slots of D that :meth:`get` yields, minibatch by minibatch (same arguments, the same draws of NumPy's
+        global generator): to read something kept per slot, such as the expert's labels, beside the observations."""
         size = self.size() if newest is None else min(newest, self.size())
         indices = np.random.permutation(size) if shuffle else np.arange(size)
         if size < self.size():
@@ -230,5 +238,8 @@ class ImitationBuffer:
             indices = (self.pos - size + indices) % self.buffer_size
         batch_size = size if batch_size is None else batch_size
         for start in range(0, size, batch_size):
-            batch = indices[start : start + batch_size]
-            yield {key: th.as_tensor(storage[batch], device=self.device) for key, storage in self.observations.items()}
+            yield indices[start : start + batch_size]
+
+    def observations_at(self, indices: np.ndarray | slice) -> TensorDict:
+        """The observations held in the slots ``indices``, as a tensor dict."""
+        return {key: th.as_tensor(storage[indices], device=self.device) for key, storage in self.observations.items()}

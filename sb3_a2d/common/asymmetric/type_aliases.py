@@ -44,3 +44,11 @@ class ValueFitSamples(NamedTuple):
 
 #: What the value functions' fit reads: a minibatch of the expert's update, or one of the fit alone
 ValueBatch = A2DRolloutBufferSamples | ValueFitSamples
+
+
+class ImitationSamples(NamedTuple):
+    """A minibatch of the imitation buffer D, with the expert's labels on it."""
+
+    observations: TensorDict
+    #: The parameters of pi_theta(. | s) on the observations, detached (see ``action_distribution_params``)
+    expert_params: th.Tensor
