@@ -224,6 +224,7 @@ class A2DTRPO(A2DAlgorithm):
                 step_kl = 0.0
 
         value_losses = []
+        expert_parameters = list(self.expert.parameters())  # listed once: walking the modules costs a small step's time
         for _ in range(self.n_critic_updates):
             for minibatch in self.rollout_buffer.get_value_fit_samples(self.batch_size, self.trainee_value_fit.keys()):
                 values = self.expert.predict_values(self.policy.expert_observation(minibatch.observations)).flatten()
@@ -232,7 +233,7 @@ class A2DTRPO(A2DAlgorithm):
                 # The actor moved in its trust region already: keep value gradients off shared parameters
                 for param in params:
                     param.grad = None
-                self._clip_gradients(self.expert.parameters())
+                self._clip_gradients(expert_parameters)
                 self.expert.optimizer.step()
                 self.trainee_value_fit.step(minibatch, trainee_value_loss)
                 value_losses.append(value_loss.item())

@@ -37,6 +37,15 @@ class TraineeValueFit:
         #: The losses of the iteration's steps (cleared by :meth:`reset`)
         self.value_losses: list[float] = []
         self.q_losses: list[float] = []
+        self._listed_parameters: tuple[th.nn.Module, list[th.nn.Parameter]] | None = None
+
+    def _trainee_parameters(self) -> list[th.nn.Parameter]:
+        """The trainee's parameters, listed once per trainee: walking its modules at every minibatch costs about as
+        much as a small value head's step."""
+        trainee = self.model.trainee
+        if self._listed_parameters is None or self._listed_parameters[0] is not trainee:
+            self._listed_parameters = (trainee, list(trainee.parameters()))
+        return self._listed_parameters[1]
 
     def reset(self) -> None:
         """Clear the loss records (at the start of an iteration)."""
@@ -94,7 +103,7 @@ class TraineeValueFit:
         if trainee_value_loss is None:
             return
         model = self.model
-        model._clip_gradients(model.trainee.parameters())
+        model._clip_gradients(self._trainee_parameters())
         model.trainee.optimizer.step()
         self.value_losses.append(trainee_value_loss.item())
         if model.use_q:
@@ -127,7 +136,7 @@ class TraineeValueFit:
                 value_loss = th.sum(batch.mask * (batch.returns - values) ** 2) / th.sum(batch.mask)
                 model.trainee.optimizer.zero_grad()
                 value_loss.backward()
-                model._clip_gradients(model.trainee.parameters())
+                model._clip_gradients(self._trainee_parameters())
                 model.trainee.optimizer.step()
                 self.value_losses.append(value_loss.item())
 
