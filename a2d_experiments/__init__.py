@@ -8,7 +8,8 @@
 - :mod:`~a2d_experiments.cli`: the command line (``run``, ``report``, ``zoo-view``);
 - :mod:`~a2d_experiments.planning`: what runs a command asks for (:class:`RunSpec`, :func:`plan_runs`), with
   :mod:`~a2d_experiments.hyperparams` (what each is built with) and :mod:`~a2d_experiments.experts` (the
-  RL (MDP) expert AIL and Pre-Enc start from);
+  RL (MDP) expert AIL and Pre-Enc start from, with :mod:`~a2d_experiments.normalisation`: the observation
+  normalisation it was trained under);
 - :mod:`~a2d_experiments.training`: running one run in its attempt folder and committing it;
 - :mod:`~a2d_experiments.evaluation`: the evaluation loop and a run's evaluations;
 - :mod:`~a2d_experiments.scheduler`: running many (:func:`run_all`), with the progress bar of

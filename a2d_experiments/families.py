@@ -430,9 +430,13 @@ _CONTROL_METHODS: dict[str, Method] = {
     "rl_asym": Method(
         "RL (Asym, 4 frames)", "asym_ppo", ("state", "view"), {"actor_keys": ["view"], "critic_keys": ["state"]}
     ),
-    # No AIL: its frozen expert would need the VecNormalize statistics of the RL (MDP) run that trained it, which
-    # the runner does not keep (hyperparams.check_expert_normalisation)
     "rl_mdp": Method("RL (MDP, oracle)", "ppo", ("state",), sees_state=True),
+    # The paper's AIL: the trainee (4 frames) imitates the frozen RL (MDP) expert, which reads the state scaled with
+    # the VecNormalize statistics it was trained under, committed with it (a2d_experiments.normalisation); the
+    # run's own VecNormalize scales the view alone
+    "ail": Method(
+        "AIL (4 frames)", "a2d", ("state", "view"), {**_VIEW_TRAINEE, "train_expert": False}, expert="rl_mdp"
+    ),
 }
 
 
@@ -452,7 +456,7 @@ CONTROL = Family(
         "all": tuple(_CONTROL_METHODS),
         # What a user would run instead of A2D, and the oracle: none depends on A2D's settings
         "baselines": ("ppo_view", "recurrent_ppo", "rl_asym", "rl_mdp"),
-        "feed_forward": ("a2d", "gpo", "ppo_view", "rl_asym", "rl_mdp"),
+        "feed_forward": ("a2d", "gpo", "ppo_view", "rl_asym", "rl_mdp", "ail"),
         "recurrent": ("recurrent_a2d", "recurrent_ppo"),
     },
     default_methods="all",

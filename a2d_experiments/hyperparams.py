@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from a2d_experiments.families import FAMILIES
+from a2d_experiments.families import FAMILIES, Method
 from a2d_experiments.provenance import jsonable
 
 
@@ -114,9 +114,18 @@ def resolve(suite: str, env: str, method: str, overrides: Sequence[tuple[str, An
     env_id = family.envs[env].env_id
     # The method's keys replace the entry's; the entry's other env arguments (e.g. a view's frame count) are kept
     entry_env_kwargs = load_zoo_config(spec.algo, env_id, hyperparams=hyperparams).env_kwargs
-    config = load_zoo_config(
-        spec.algo, env_id, hyperparams=hyperparams, env_kwargs={**entry_env_kwargs, "observation_keys": list(keys)}
-    )
+    env_kwargs = {**entry_env_kwargs, "observation_keys": list(keys)}
+    config = load_zoo_config(spec.algo, env_id, hyperparams=hyperparams, env_kwargs=env_kwargs)
+    if spec.needs_expert and config.normalize:
+        # The expert reads its keys as it was trained on them (a2d_experiments.normalisation), never scaled by this
+        # run's running statistics: they are left out of this run's VecNormalize
+        normalize = effective_normalize_kwargs(config)
+        expert_keys = family.method_settings("rl_mdp", env)[0]
+        normalised = normalize.get("norm_obs_keys")
+        if normalised is not None and set(normalised) & set(expert_keys):
+            kept = [key for key in normalised if key not in expert_keys]
+            hyperparams = {**hyperparams, "normalize": {**normalize, "norm_obs_keys": kept}}
+            config = load_zoo_config(spec.algo, env_id, hyperparams=hyperparams, env_kwargs=env_kwargs)
     return Resolved(spec.algo, config, dict(config.hyperparams))
 
 
@@ -258,23 +267,35 @@ def check_overrides(
         raise SystemExit(f"--set gives an argument their algorithm does not have ({listed}): {fix}")
 
 
+def takes_expert_policy(method: Method) -> bool:
+    """Whether ``method`` starts from the RL (MDP) expert as its algorithm's ``expert=`` (A2D's family: AIL): the
+    expert then reads the run's env as it comes, its keys scaled with the statistics it was trained under
+    (:class:`a2d_experiments.normalisation.VecFrozenNormalize`, which :func:`a2d_experiments.training.build_model`
+    puts on the run's envs)."""
+    from sb3_a2d import A2DAlgorithm
+
+    return method.needs_expert and issubclass(zoo_algorithm(method.algo), A2DAlgorithm)
+
+
 def check_expert_normalisation(
     suite: str, methods: Sequence[str], envs: Sequence[str], overrides: tuple[tuple[str, Any], ...] = ()
 ) -> None:
-    """Fail before any run starts if a method that starts from the RL (MDP) expert would run on an entry that
-    normalises observations (``normalize``): the expert's file holds its policy, not the ``VecNormalize``
-    statistics it was trained under, and the method's own running statistics would feed it other inputs."""
+    """Fail before any run starts if a method that uses the RL (MDP) expert otherwise than as its algorithm's
+    ``expert=`` (Pre-Enc, which pretrains its encoder on the expert's rollouts) would run on an entry that
+    normalises observations: the runner scales the expert's keys with the statistics it was trained under only on
+    the envs of a method that :func:`takes_expert_policy`."""
     family = FAMILIES[suite]
     refused = [
         f"{method} on {env}"
         for method in methods
-        if family.methods[method].needs_expert
+        if family.methods[method].needs_expert and not takes_expert_policy(family.methods[method])
         for env in envs
         if resolve(suite, env, method, overrides).config.normalize
     ]
     if refused:
         raise SystemExit(
-            f"{', '.join(refused)}: these methods start from the RL (MDP) expert, whose VecNormalize statistics the "
-            "runner does not keep, on entries that normalise observations: leave the methods out (--methods) or "
-            "run them on an entry without normalize"
+            f"{', '.join(refused)}: these methods use the RL (MDP) expert outside their algorithm's expert= argument, "
+            "where the runner does not give it observations scaled with the VecNormalize statistics it was trained "
+            "under (only AIL's envs do), on entries that normalise observations: leave the methods out (--methods) "
+            "or run them on an entry without normalize"
         )

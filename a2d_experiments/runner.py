@@ -7,7 +7,8 @@ Each job has its module:
   budgets (:func:`default_budget`);
 - :mod:`~a2d_experiments.hyperparams`: the hyperparameters a run is built with (:func:`resolve`) and how a
   recorded result compares with today's (:func:`comparable`);
-- :mod:`~a2d_experiments.experts`: the RL (MDP) expert that AIL and Pre-Enc start from;
+- :mod:`~a2d_experiments.experts`: the RL (MDP) expert that AIL and Pre-Enc start from, with the observation
+  normalisation it was trained under (:mod:`~a2d_experiments.normalisation`);
 - :mod:`~a2d_experiments.training`: running one run in its attempt folder and committing it (:func:`train`,
   :func:`execute`, :func:`run`);
 - :mod:`~a2d_experiments.evaluation`: the evaluation loop, each progress row and the final evaluation;

@@ -7,7 +7,8 @@ Layout of a results root (``--out``)::
     <out>/<env>/<method>[@key=value...]/seed_<n>.partial/  the attempt in progress (or one a kill cut short)
     <out>/<env>/<method>[@key=value...]/seed_<n>.lock      held by the process training the run
     <out>/<env>/<method>[@key=value...]/seed_<n>.damaged-<time>/  a finished run found damaged, moved aside
-    <out>/<env>/rl_mdp/seed_<n>.expert/                    the RL (MDP) expert other methods start from
+    <out>/<env>/rl_mdp/seed_<n>.expert/                    the RL (MDP) expert other methods start from (and,
+                                                           on an entry with normalize, its statistics)
 
 A run trains in its ``.partial`` folder and is committed by renaming that folder to ``seed_<n>`` (one
 ``rename(2)``, atomic on POSIX): a run folder therefore always holds a complete ``progress.csv`` and the
@@ -56,6 +57,9 @@ from a2d_experiments.run_data import (  # noqa: F401  (the names of a run's file
 from sb3_a2d.common.save_util import atomic_path, fsync_file, fsync_folder
 
 EXPERT_FILES = ("expert.zip", "expert.json")
+#: The observation normalisation the expert was trained under, beside it where its entry normalises
+#: (:mod:`a2d_experiments.normalisation`)
+EXPERT_NORMALISATION_FILE = "vecnormalize.json"
 PARTIAL_SUFFIX = ".partial"
 DAMAGED_SUFFIX = ".damaged-"
 SEED_FOLDER = re.compile(r"seed_(\d+)")

@@ -19,8 +19,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 from a2d_experiments import storage
 from a2d_experiments.backends import report_progress
 from a2d_experiments.evaluation import evaluate_model, final_evaluation
-from a2d_experiments.experts import expert_ready, remove_stale_expert, save_expert
-from a2d_experiments.hyperparams import Resolved, resolve
+from a2d_experiments.experts import expert_ready, expert_statistics, remove_stale_expert, save_expert
+from a2d_experiments.hyperparams import Resolved, resolve, takes_expert_policy
+from a2d_experiments.normalisation import VecFrozenNormalize
 from a2d_experiments.planning import RunSpec, default_budget
 from a2d_experiments.provenance import jsonable, provenance
 
@@ -142,7 +143,6 @@ def build_model(
     """
     import rl_zoo3
 
-    from sb3_a2d import A2DAlgorithm
     from sb3_a2d.zoo import register_zoo_algorithms
 
     register_zoo_algorithms()
@@ -151,15 +151,20 @@ def build_model(
     run_arguments: dict[str, Any] = {}
     extra: dict[str, Any] = {}
     offset = 0
+    statistics = None
     if method.needs_expert:
         record = storage.read_expert(spec.expert_folder)
         if record is None:
             raise RuntimeError(f"{spec.folder}: no RL (MDP) expert at {spec.expert_folder}")
         offset = record["interactions"]
-        if issubclass(rl_zoo3.ALGOS[method.algo], A2DAlgorithm):
+        if takes_expert_policy(method):
             run_arguments["expert"] = str(spec.expert_folder / "expert.zip")
+            statistics = expert_statistics(spec)
     env = config.make_vec_env(seed=spec.seed)
     eval_env = config.make_vec_env(n_envs=EVAL_N_ENVS, seed=10_000 + spec.seed, eval_env=True)
+    if statistics is not None:
+        # The expert's keys scaled as in its training, fixed; the run's own VecNormalize (inside) leaves them out
+        env, eval_env = VecFrozenNormalize(env, statistics), VecFrozenNormalize(eval_env, statistics)
     if spec.method == "pre_enc":
         pretrained, samples = pretrain_encoder(spec, config, env, partial)
         offset += samples

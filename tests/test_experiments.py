@@ -623,17 +623,17 @@ def test_the_control_and_popgym_entries_give_each_method_its_frames_and_keys():
         assert len({(r.config.n_timesteps, r.config.n_envs, r.hyperparams["n_steps"]) for r in entries.values()}) == 1
 
 
-def test_methods_that_start_from_an_expert_refuse_normalised_entries(tmp_path):
-    """The RL (MDP) expert's file holds its policy, not its VecNormalize statistics: a method that starts from it
-    is refused on an entry that normalises, before any run starts, naming the methods and the way out."""
-    with pytest.raises(SystemExit, match=r"ail on LavaGapS7-View3: these methods start from the RL \(MDP\) expert"):
+def test_methods_that_use_the_expert_outside_their_algorithm_refuse_normalised_entries(tmp_path):
+    """AIL reads the RL (MDP) expert's keys scaled as in its training (tests/test_expert_normalisation.py); Pre-Enc
+    uses the expert on rollouts of its own, where nothing does so: it is refused on an entry that normalises, before
+    any run starts, naming the methods and the way out, and AIL beside it is not."""
+    with pytest.raises(SystemExit, match=r"^pre_enc on TigerDoor: these methods use the RL \(MDP\) expert outside"):
         plan_runs(
             run_parser().parse_args(
-                ["--suite", "external", "--env", "LavaGapS7-View3", "--methods", "ail,ppo_view", "--out",
-                 str(tmp_path), "--set", "normalize=True"]
+                ["--env", "TigerDoor", "--methods", "ail,pre_enc", "--out", str(tmp_path), "--set", "normalize=True"]
             )
         )  # fmt: skip
-    assert "ail" not in FAMILIES["control"].methods
+    assert FAMILIES["control"].methods["ail"].needs_expert
 
 
 def test_a_normalised_entry_records_the_keys_its_env_normalises(tmp_path):

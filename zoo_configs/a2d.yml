@@ -102,7 +102,9 @@ a2d_envs/OccludedPedestrianGlimpseDiscrete-v0:
 # The control suite (MuJoCo; `pip install -e ".[mujoco]"`): the expert reads the privileged `state` (the task's
 # clean observation, velocities included) and, as the constructor's default has it, the trainee's view; the trainee the `view` (joint positions, noisy on the Noise ids) over
 # its last 4 frames, from which a feed-forward policy can estimate velocities. VecNormalize and 8 envs x 256
-# steps, as locomotion is usually run; the budget is the suite's, the same for every method of an env.
+# steps, as locomotion is usually run; the budget is the suite's, the same for every method of an env. The suite's
+# AIL is these entries with train_expert=False and the RL (MDP) expert, whose `state` the runner scales with the
+# VecNormalize statistics that expert was trained under, and leaves out of AIL's own VecNormalize.
 a2d_envs/HopperP-v0: &control
   policy: MultiInputPolicy
   env_kwargs:
