@@ -1180,3 +1180,179 @@ def test_default_adam_is_fused_with_sb3s_eps(tmp_path, algo):
     # Other optimizers are left as given
     sgd = algo("MultiInputPolicy", tiger_door(), policy_kwargs=dict(optimizer_class=th.optim.SGD), **SMALL[algo])
     assert isinstance(sgd.trainee.optimizer, th.optim.SGD) and not sgd.trainee.optimizer.defaults["fused"]
+
+
+# ----- the expert's trust region around the trainee (expert_trust_region) -----
+
+#: Five samples of a 4-action space: the probability of the action taken (action 0) under the expert now (theta),
+#: the trainee at the rollout (psi), the expert at the rollout (theta_old) and the mixture (beta), and the advantage
+#: (not normalized). w = theta_old / beta. With delta = 0.1 and epsilon = 0.2:
+#:
+#: =====  ===  =========  ====  ==  ===  ====  ====================================  =====================  ====
+#: theta  psi  theta_old  beta  A   w    r     clip(theta/psi, .9, 1.1) psi/theta_old  min(w A r, w A rho)     mask
+#: =====  ===  =========  ====  ==  ===  ====  ====================================  =====================  ====
+#: 0.52   0.5  0.5        0.5   +1  1    1.04  1.04                                  min(1.04, 1.04) = 1.04  0
+#: 0.58   0.5  0.5        0.25  +1  2    1.16  1.1                                   min(2.32, 2.2) = 2.2    1
+#: 0.58   0.5  0.5        0.5   -1  1    1.16  1.1                                   min(-1.16, -1.1) = -1.16 1
+#: 0.3    0.4  0.3        0.6   +2  0.5  1.0   0.9 x 4/3 = 1.2                       min(1.0, 1.2) = 1.0     1
+#: 0.2    0.4  0.2        0.2   -1  1    1.0   0.9 x 2 = 1.8 -> 1.2                  min(-1.0, -1.2) = -1.2  1
+#: =====  ===  =========  ====  ==  ===  ====  ====================================  =====================  ====
+#:
+#: The surrogate is -(1.04 + 2.2 - 1.16 + 1.0 - 1.2) / 5 = -0.376; PPO's single clip gives
+#: -(1.04 + 2.32 - 1.16 + 1.0 - 1.0) / 5 = -0.44. Samples 2 and 5 are where the trust region binds the way the
+#: advantage pushes (the expert away from the trainee): their terms are constant in theta.
+TR_THETA = [0.52, 0.58, 0.58, 0.3, 0.2]
+TR_PSI = [0.5, 0.5, 0.5, 0.4, 0.4]
+TR_THETA_OLD = [0.5, 0.5, 0.5, 0.3, 0.2]
+TR_BETA = [0.5, 0.25, 0.5, 0.6, 0.2]
+TR_ADVANTAGES = [1.0, 1.0, -1.0, 2.0, -1.0]
+TR_SURROGATE = -0.376
+TR_PPO_SURROGATE = -0.44
+TR_MASK = [0.0, 1.0, 1.0, 1.0, 1.0]
+#: d min(w A r, w A rho) / d log theta per sample: w A r where the r term is the minimum, 0 where the constant is
+TR_SLOPE = [1.04, 0.0, -1.16, 1.0, 0.0]
+
+
+def _action_0_distributions(taken: list[float]) -> np.ndarray:
+    """4-action distributions whose action 0 has the given probabilities, the rest spread unevenly."""
+    rest = np.array([0.5, 0.3, 0.2])
+    return np.array([[p, *((1 - p) * rest)] for p in taken])
+
+
+def _trust_region_batch(model):
+    """The table's samples as a rollout batch of ``model`` (TigerDoor's observations: they are not read) and the
+    expert's logits now, differentiable."""
+    from sb3_a2d.common.asymmetric.type_aliases import A2DRolloutBufferSamples
+
+    fresh_rollout(model)
+    real = next(model.rollout_buffer.get(batch_size=5))
+    log = lambda values: th.log(th.tensor(values, dtype=th.float32))  # noqa: E731
+    trainee = _action_0_distributions(TR_PSI)
+    batch = A2DRolloutBufferSamples(
+        observations=real.observations,
+        actions=th.zeros((5, 1)),
+        old_values=th.zeros(5),
+        old_log_prob=log(TR_BETA),
+        advantages=th.tensor(TR_ADVANTAGES),
+        returns=th.zeros(5),
+        expert_log_prob=log(TR_THETA_OLD),
+        trainee_log_prob=log(TR_PSI),
+        expert_values=th.zeros(5),
+        trainee_values=th.zeros(5),
+        trainee_distribution_params=th.tensor(np.log(trainee), dtype=th.float32),
+        trainee_features=real.trainee_features,
+    )
+    logits = th.tensor(np.log(_action_0_distributions(TR_THETA)), dtype=th.float32, requires_grad=True)
+    return batch, logits
+
+
+def _trust_region_model(**kwargs):
+    return A2D(
+        "MultiInputPolicy",
+        tiger_door(),
+        normalize_advantage=False,
+        max_importance_weight=None,
+        expert_trust_region=0.1,
+        seed=0,
+        **{**COMPACT, **kwargs},
+    )
+
+
+def test_expert_trust_region_loss_by_hand():
+    """With expert_trust_region=delta the surrogate is GPO-Clip's doubly clipped one on the expert/trainee ratio,
+    times the importance weights, and the backtracking term is the mean KL(expert || trainee) on the samples
+    outside the region: the table's values, worked out by hand."""
+    model = _trust_region_model()
+    batch, logits = _trust_region_batch(model)
+    distribution = model.expert.action_dist.proba_distribution(action_logits=logits)
+    log_prob = distribution.log_prob(model._actions(batch))
+    np.testing.assert_allclose(
+        model.importance_weights(batch).numpy(), np.array(TR_THETA_OLD) / np.array(TR_BETA), rtol=1e-6
+    )
+    loss, ratio = model.expert_policy_loss(batch, log_prob)
+    assert loss.item() == pytest.approx(TR_SURROGATE, abs=1e-5)
+    np.testing.assert_allclose(ratio.detach().numpy(), np.array(TR_THETA) / np.array(TR_THETA_OLD), rtol=1e-5)
+    # The surrogate's gradient in the expert's logits, sample by sample: -(slope / n) (one_hot(a) - theta)
+    (grad,) = th.autograd.grad(loss, logits, retain_graph=True)
+    theta = _action_0_distributions(TR_THETA)
+    expected = -(np.array(TR_SLOPE)[:, None] / 5) * (np.eye(4)[[0] * 5] - theta)
+    np.testing.assert_allclose(grad.numpy(), expected, atol=1e-6)
+
+    backtrack, fraction = model.trust_region_backtrack(batch, distribution, log_prob, 0.1)
+    psi = _action_0_distributions(TR_PSI)
+    divergence = np.sum(theta * np.log(theta / psi), axis=1)
+    assert backtrack.item() == pytest.approx(np.mean(np.array(TR_MASK) * divergence), rel=1e-4)
+    assert fraction.item() == pytest.approx(0.8)
+    # The backtracking term moves the expert only, towards the trainee: its gradient is the masked KL's
+    (grad,) = th.autograd.grad(backtrack, logits)
+    assert np.abs(grad.numpy()[0]).max() == 0.0  # sample 1 is inside the region
+    assert np.abs(grad.numpy()[1:]).min() > 0.0
+
+    # Without the trust region the same batch gives PPO's single clip
+    model.expert_trust_region = None
+    loss, _ = model.expert_policy_loss(batch, log_prob)
+    assert loss.item() == pytest.approx(TR_PPO_SURROGATE, abs=1e-5)
+
+
+def _paper_expert_policy_loss(model, batch, log_prob):
+    """A2D's expert loss as it was before expert_trust_region: -min(w A r, w A clip(r, 1 - eps, 1 + eps))."""
+    weighted_advantages = model.weighted_advantages(batch)
+    ratio = th.exp(log_prob - batch.expert_log_prob)
+    clip_range = model.clip_range(model._current_progress_remaining)
+    surrogate = th.min(
+        weighted_advantages * ratio, weighted_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+    )
+    return -surrogate.mean(), ratio
+
+
+def test_no_expert_trust_region_leaves_the_update_as_it_was(monkeypatch):
+    """expert_trust_region=None (the default) is the update without the trust region, bit for bit: the same
+    parameters after learning as with the loss written as it was, and no backtracking logged."""
+
+    def learned(paper: bool):
+        model = A2D("MultiInputPolicy", tiger_door(), beta=0.5, seed=0, **COMPACT)
+        assert model.expert_trust_region is None
+        if paper:
+            monkeypatch.setattr(model, "expert_policy_loss", lambda b, lp: _paper_expert_policy_loss(model, b, lp))
+        model.learn(3 * COMPACT["n_steps"])
+        assert "train/trust_region_backtrack_fraction" not in model.logger.name_to_value
+        return model.policy.state_dict()
+
+    ours, paper = learned(False), learned(True)
+    for name, value in ours.items():
+        assert th.equal(value, paper[name]), name
+
+
+def test_expert_trust_region_changes_the_update_and_logs_its_fraction():
+    """With an expert that disagrees with the trainee (sharpened), the trust region binds: the update differs and
+    the fraction of samples outside the region is logged."""
+
+    def learned(**kwargs):
+        model = A2D("MultiInputPolicy", tiger_door(), beta=0.5, seed=0, **COMPACT, **kwargs)
+        sharpen(model.expert)
+        model.learn(3 * COMPACT["n_steps"])
+        return model
+
+    with_region = learned(expert_trust_region=0.1)
+    fraction = with_region.logger.name_to_value["train/trust_region_backtrack_fraction"]
+    assert 0.05 < fraction <= 1.0
+    without = learned()
+    assert any(
+        not th.equal(value, without.policy.state_dict()[name])
+        for name, value in with_region.policy.state_dict().items()
+    )
+
+
+@pytest.mark.parametrize("value", [0.0, -0.1, "0.1"])
+def test_expert_trust_region_bad_values(value):
+    with pytest.raises((ValueError, TypeError), match=rf"expert_trust_region={value!r} is not accepted"):
+        A2D("MultiInputPolicy", tiger_door(), expert_trust_region=value, **COMPACT)
+
+
+def test_gpo_refuses_expert_trust_region():
+    """GPO replaces A2D's expert update (it has its own trust region, inner_clip_range): the argument would be
+    ignored, so it is refused."""
+    from sb3_a2d import GPO
+
+    with pytest.raises(ValueError, match=r"GPO: expert_trust_region=0\.1 is not accepted.*replaces"):
+        GPO("MultiInputPolicy", tiger_door(), expert_trust_region=0.1, trainee_keys=("compact",), n_steps=64)

@@ -55,6 +55,17 @@ class A2D(A2DAlgorithm):
         where the trainee can follow anyway it acts as a second trust region around the trainee, which lags the
         expert by one projection, and keeps a sharpening pair more random than the task needs. 0 is the paper's
         update
+    :param expert_trust_region: GPO-Clip's delta (Li et al., "Guided Policy Optimization under Partial
+        Observability", ICLR 2026) as a per-sample trust region of the expert around the trainee; None (the
+        default): none, the paper's update. With a delta, the surrogate's ratio pi_theta / pi_theta_old becomes
+        clip(clip(pi_theta / pi_psi, 1 - delta, 1 + delta) pi_psi / pi_theta_old, 1 - epsilon, 1 + epsilon), with
+        pi_psi(a | b) the trainee's probability of the action at the rollout: where the expert has left the
+        trainee's delta-region on a sampled action, the surrogate stops moving it further away (and still moves it
+        back), and a backtracking term, the mean over the batch of KL(pi_theta(.|s) || pi_psi(.|b)) on those
+        samples only, pulls it back. ``expert_divergence_coef`` weighs F averaged over the batch, so a disagreement
+        concentrated on a few states (the expert learning to cross the ice where it sees that it holds) barely
+        moves it; this bound holds on every sample, so in no state can the expert's update take it more than
+        delta past the trainee on the actions taken, and it has no weight to adapt
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MultiInputPolicy": MultiInputPolicy}
@@ -63,6 +74,11 @@ class A2D(A2DAlgorithm):
         positive_int("n_epochs", "epochs of the expert's and the value functions' updates per iteration"),
         positive("clip_range", "PPO's clipping parameter", schedule=True),
         positive("target_kl", "PPO's early stop; None: no early stop", optional=True),
+        positive(
+            "expert_trust_region",
+            "the expert/trainee ratio's clip range, GPO-Clip's delta; None: no trust region",
+            optional=True,
+        ),
     )
     refused_arguments: ClassVar[dict[str, str]] = {
         **{
@@ -82,6 +98,7 @@ class A2D(A2DAlgorithm):
         clip_range: float | Schedule = 0.2,
         target_kl: float | None = None,
         expert_divergence_coef: float | str = "auto",
+        expert_trust_region: float | None = None,
         _init_setup_model: bool = True,
         **kwargs: Any,
     ) -> None:
@@ -89,6 +106,7 @@ class A2D(A2DAlgorithm):
         self.n_epochs = n_epochs
         self.clip_range = clip_range
         self.target_kl = target_kl
+        self.expert_trust_region = expert_trust_region
         if _init_setup_model:
             self._setup_model()
 
@@ -98,6 +116,15 @@ class A2D(A2DAlgorithm):
             raise ValueError(
                 "batch_size must be at least 2 to normalize advantages (or pass normalize_advantage=False)."
             )
+        if self.expert_trust_region is not None and (
+            type(self).update_expert is not A2D.update_expert
+            or type(self).expert_policy_loss is not A2D.expert_policy_loss
+        ):
+            # GPO's guider update has a trust region of its own (inner_clip_range) and reads none of A2D's
+            raise ValueError(
+                f"{type(self).__name__}: expert_trust_region={self.expert_trust_region!r} is not accepted: it is "
+                "a term of A2D's expert update, which this class replaces; pass expert_trust_region=None."
+            )
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -106,7 +133,10 @@ class A2D(A2DAlgorithm):
 
     def expert_policy_loss(self, batch: A2DRolloutBufferSamples, log_prob: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """PPO's clipped surrogate of the A2D gradient on a minibatch: -min(w A r, w A clip(r, 1 - eps, 1 + eps)), with
-        r = pi_theta / pi_theta_old. At beta = 1, w = 1 and this is exactly PPO's loss.
+        r = pi_theta / pi_theta_old. At beta = 1, w = 1 and this is exactly PPO's loss. With ``expert_trust_region``
+        delta, the clipped ratio is GPO-Clip's, clip(clip(pi_theta / pi_psi, 1 - delta, 1 + delta) pi_psi /
+        pi_theta_old, 1 - eps, 1 + eps), with pi_psi the trainee's probability of the action at the rollout (the
+        backtracking term is :meth:`update_expert`'s).
 
         :param batch: Rollout samples
         :param log_prob: log pi_theta(a | s) under the current parameters
@@ -115,18 +145,27 @@ class A2D(A2DAlgorithm):
         weighted_advantages = self.weighted_advantages(batch)
         ratio = th.exp(log_prob - batch.expert_log_prob)
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
-        surrogate = th.min(
-            weighted_advantages * ratio, weighted_advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
-        )
+        if self.expert_trust_region is None:
+            clipped = th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+        else:
+            # Imported here: sb3_a2d.gpo's package imports this module
+            from sb3_a2d.gpo.losses import double_clipped_ratio
+
+            clipped = double_clipped_ratio(
+                log_prob, batch.trainee_log_prob, batch.expert_log_prob, clip_range, self.expert_trust_region
+            )
+        surrogate = th.min(weighted_advantages * ratio, weighted_advantages * clipped)
         return -surrogate.mean(), ratio
 
     def update_expert(self) -> None:
-        """``n_epochs`` passes of PPO minibatch steps on the expert (surrogate, value loss, entropy bonus and, with
-        a divergence weight > 0, the divergence F), each followed by a step of the trainee's critics; stops
-        early on ``target_kl``."""
+        """``n_epochs`` passes of PPO minibatch steps on the expert (surrogate, value loss, entropy bonus, with a
+        divergence weight > 0 the divergence F and, with ``expert_trust_region``, the backtracking term of
+        :meth:`~sb3_a2d.common.expert_gradient.ExpertGradient.trust_region_backtrack`), each followed by a step of
+        the trainee's critics; stops early on ``target_kl``."""
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
         ent_coef = self._current_ent_coef()
         policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls, divergences = [], [], [], [], [], []
+        backtrack_fractions: list[float] = []
         for epoch in range(self.n_epochs):
             stop = False
             for batch in self.rollout_buffer.get(self.batch_size):
@@ -141,6 +180,12 @@ class A2D(A2DAlgorithm):
                     divergence = self.divergence_on_rollout(batch, distribution)
                     policy_loss = policy_loss + self.divergence_coef * divergence
                     divergences.append(divergence.item())
+                if self.expert_trust_region is not None:
+                    backtrack, fraction = self.trust_region_backtrack(
+                        batch, distribution, log_prob, self.expert_trust_region
+                    )
+                    policy_loss = policy_loss + backtrack
+                    backtrack_fractions.append(fraction.item())
                 with th.no_grad():
                     log_ratio = log_prob - batch.expert_log_prob
                     approx_kl = th.mean(th.exp(log_ratio) - 1 - log_ratio).item()
@@ -173,4 +218,6 @@ class A2D(A2DAlgorithm):
         self.logger.record("train/clip_range", clip_range)
         if divergences:
             self.logger.record("train/expert_divergence", np.mean(divergences))
+        if backtrack_fractions:
+            self.logger.record("train/trust_region_backtrack_fraction", np.mean(backtrack_fractions))
         self.logger.record("train/ent_coef", ent_coef)

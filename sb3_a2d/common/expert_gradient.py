@@ -98,6 +98,27 @@ class ExpertGradient(AlgorithmMixin):  # type: ignore[misc,valid-type]
         trainee_distribution = distribution_from_params(self.trainee, batch.trainee_distribution_params)
         return action_kl(distribution, trainee_distribution).mean()
 
+    def trust_region_backtrack(
+        self, batch: A2DRolloutBufferSamples, distribution: Distribution, log_prob: th.Tensor, delta: float
+    ) -> tuple[th.Tensor, th.Tensor]:
+        """GPO-Clip's backtracking term on a rollout batch, the expert's trust region around the trainee
+        (``expert_trust_region``): mean(m KL(pi_theta(.|s) || pi_psi(.|b))), with m = 1 on the samples whose
+        expert/trainee ratio pi_theta(a | s) / pi_psi(a | b) lies outside (1 - delta, 1 + delta) and 0 elsewhere,
+        differentiable in theta only (the trainee is the rollout's, as in :meth:`divergence_on_rollout`).
+
+        :param batch: Rollout samples
+        :param distribution: The expert's action distribution on the batch, under the current parameters
+        :param log_prob: log pi_theta(a | s) of the batch's actions under the current parameters
+        :param delta: The trust region's clip range
+        :return: the term and the fraction of samples outside the region (detached)
+        """
+        # Imported here: sb3_a2d.gpo's package imports A2D, which this module is a part of
+        from sb3_a2d.gpo.losses import backtracking_mask
+
+        mask = backtracking_mask(log_prob, batch.trainee_log_prob, delta)
+        trainee_distribution = distribution_from_params(self.trainee, batch.trainee_distribution_params)
+        return (mask * action_kl(distribution, trainee_distribution)).mean(), mask.mean()
+
     def _adapt_divergence_coef(self) -> None:
         """With ``expert_divergence_coef="auto"``: PPO's adaptive KL penalty rule on F after the projection (see the
         class docstring); the next expert update uses the new weight."""
