@@ -1354,5 +1354,5 @@ def test_gpo_refuses_expert_trust_region():
     ignored, so it is refused."""
     from sb3_a2d import GPO
 
-    with pytest.raises(ValueError, match=r"GPO: expert_trust_region=0\.1 is not accepted.*replaces"):
+    with pytest.raises(TypeError, match=r"GPO does not take expert_trust_region: .*inner_clip_range"):
         GPO("MultiInputPolicy", tiger_door(), expert_trust_region=0.1, trainee_keys=("compact",), n_steps=64)

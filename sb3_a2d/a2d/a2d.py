@@ -116,15 +116,6 @@ class A2D(A2DAlgorithm):
             raise ValueError(
                 "batch_size must be at least 2 to normalize advantages (or pass normalize_advantage=False)."
             )
-        if self.expert_trust_region is not None and (
-            type(self).update_expert is not A2D.update_expert
-            or type(self).expert_policy_loss is not A2D.expert_policy_loss
-        ):
-            # GPO's guider update has a trust region of its own (inner_clip_range) and reads none of A2D's
-            raise ValueError(
-                f"{type(self).__name__}: expert_trust_region={self.expert_trust_region!r} is not accepted: it is "
-                "a term of A2D's expert update, which this class replaces; pass expert_trust_region=None."
-            )
 
     def _setup_model(self) -> None:
         super()._setup_model()
@@ -166,6 +157,7 @@ class A2D(A2DAlgorithm):
         ent_coef = self._current_ent_coef()
         policy_losses, value_losses, entropy_losses, clip_fractions, approx_kls, divergences = [], [], [], [], [], []
         backtrack_fractions: list[float] = []
+        expert_parameters = list(self.expert.parameters())  # listed once: walking the modules costs a small step's time
         for epoch in range(self.n_epochs):
             stop = False
             for batch in self.rollout_buffer.get(self.batch_size):
@@ -196,7 +188,7 @@ class A2D(A2DAlgorithm):
                     break
                 loss = policy_loss + ent_coef * entropy_loss + self.vf_coef * value_loss
                 trainee_value_loss = self.trainee_value_fit.backward_with(loss, batch)
-                self._clip_gradients(self.expert.parameters())
+                self._clip_gradients(expert_parameters)
                 self.expert.optimizer.step()
                 self.trainee_value_fit.step(batch, trainee_value_loss)
 

@@ -64,6 +64,7 @@ _REFUSED = {
     "expert_divergence_coef": "GPO keeps the guider near the learner with its own terms: inner_clip_range "
     "(variant='clip') or backtrack_kl_target (variant='penalty').",
     "target_divergence": "GPO-Penalty's KL target is backtrack_kl_target=...",
+    "expert_trust_region": "GPO-Clip's trust region of the guider around the learner is inner_clip_range=...",
     "trainee_value_trains_extractor": "GPO does not fit the learner's value function (the guider's critic gives the "
     "advantages).",
 }
