@@ -41,13 +41,8 @@ TINY = ["--budget", "2048", "--expert-budget", "1024", "--eval-freq", "1024", "-
 TINY += ["--final-eval-episodes", "20", "--set", "n_critic_updates=2"]
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    # As the runner trains: on 2 busy cores, a second torch thread makes small fits many times slower
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+# The runner trains with one torch thread; a test that changes the count gets it back
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def read_progress(folder):

@@ -27,13 +27,8 @@ from a2d_experiments.normalisation import (
 )
 from a2d_experiments.runner import RunSpec, build_model, plan_runs, resolve, run_parser
 
-
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+# The runner trains with one torch thread; a test that changes the count gets it back
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 class DriftEnv(gym.Env):

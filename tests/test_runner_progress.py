@@ -12,7 +12,6 @@ from dataclasses import asdict
 from typing import ClassVar
 
 import pytest
-import torch as th
 
 from a2d_experiments import scheduler, storage
 from a2d_experiments.backends import LocalProcessBackend, report_progress
@@ -22,13 +21,8 @@ from a2d_experiments.progress import RunsProgress
 from a2d_experiments.scheduler import run_all
 from a2d_experiments.training import Outcome
 
-
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+# The runner trains with one torch thread; a test that changes the count gets it back
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 class Recorder(RunsProgress):
