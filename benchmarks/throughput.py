@@ -12,20 +12,24 @@ PPO reads only the image (the trainee's view); A2D additionally runs its expert 
 trainee's keys by default, on the image through a network of its own), the trainee's value function and the
 projection. ``--control`` adds the same pair on the control suite's Hopper (joint positions over 4 frames), built
 as that suite builds them: small MLPs, where the cost is the rest of A2D's iteration. ``--passes`` also counts,
-per env step, the images each image network
-runs over at the defaults, forward only and forward with a backward pass (counted, not timed: they follow from
-the settings and explain the defaults' ratio). ``--scale`` adds a table of A2D (Image)'s throughput at its zoo entry
-against the number of envs (with the entry's interactions per iteration) and the minibatch size, for picking
+per env step, the images each image network runs over at the defaults, forward only and forward with a backward
+pass (counted, not timed: they follow from the settings and explain the defaults' ratio). ``--repeats N`` times
+the defaults pairs again in N alternating windows each, after ``--warmup`` interactions, and prints the ratios'
+median and spread: one pair of windows can be off by tens of percent on a machine whose speed drifts. ``--scale``
+adds a table of A2D (Image)'s throughput at its zoo entry against the number of envs (with the entry's
+interactions per iteration) and the minibatch size, for picking
 settings on another machine. The load average is printed: compare numbers from one run on an idle machine.
 
     python benchmarks/throughput.py --steps 8192
     python benchmarks/throughput.py --steps 8192 --scale
     python benchmarks/throughput.py --steps 8192 --passes
     python benchmarks/throughput.py --steps 40960 --control
+    python benchmarks/throughput.py --steps 8192 --control --repeats 5 --warmup 65536
 """
 
 import argparse
 import os
+import statistics
 import subprocess
 import time
 from collections import Counter
@@ -51,9 +55,28 @@ ITERATION = 2048
 def steps_per_second(model: Any, steps: int) -> float:
     """Env steps per second over ``steps`` interactions, after one warm-up iteration (allocations, lazy init)."""
     model.learn(model.n_steps * model.n_envs)
+    return timed_window(model, steps)
+
+
+def timed_window(model: Any, steps: int) -> float:
+    """Env steps per second of ``model`` over ``steps`` more interactions of its training."""
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return steps / (time.perf_counter() - start)
+
+
+def interleaved_ratios(a2d: Any, ppo: Any, steps: int, warmup: int, repeats: int) -> list[float]:
+    """A2D / PPO env steps per second, ``repeats`` times: after ``warmup`` interactions of each (at least one
+    iteration), windows of ``steps`` interactions alternate between the two, and each ratio is of a PPO window and
+    the A2D window right after it. A machine's speed can drift by tens of percent between minutes; alternating keeps
+    both sides of each ratio in the same minute, and the spread of the ratios says how far one can be trusted."""
+    for model in (ppo, a2d):
+        model.learn(max(warmup, model.n_steps * model.n_envs))
+    return [timed_window(a2d, steps) / timed_window(ppo, steps) for _ in range(repeats)]
+
+
+def ratios_text(ratios: list[float]) -> str:
+    return f"median {statistics.median(ratios):.2f} (min {min(ratios):.2f}, max {max(ratios):.2f}, {len(ratios)} pairs)"
 
 
 def zoo_model(method: str, suite: str = "gridworld", env: str = "TigerDoor", **overrides: Any) -> Any:
@@ -112,6 +135,20 @@ def main() -> None:
         help="also the control suite's Hopper (positions over 4 frames, VecNormalize, 8 envs x 256 steps): A2D at its "
         "constructor's defaults against PPO on the view, as the suite runs them (the mujoco extra)",
     )
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=0,
+        help="also time the defaults pairs (and the control pair with --control) in this many alternating PPO / A2D "
+        "windows of --steps each, after --warmup interactions, and print the ratios' median and spread",
+    )
+    parser.add_argument(
+        "--warmup",
+        type=int,
+        default=0,
+        help="interactions before the alternating windows (at least one iteration): at the defaults beta reaches 0 "
+        "after about 31 iterations, and the expert stops acting",
+    )
     parser.add_argument("--write", type=Path, default=None, help="also write the printed lines to this file")
     args = parser.parse_args()
     th.set_num_threads(args.threads)
@@ -139,6 +176,11 @@ def main() -> None:
     defaults = {"ppo": steps_per_second(ppo, args.steps), "a2d": steps_per_second(a2d, args.steps)}
     say(f"defaults ({args.n_envs} envs x {n_steps} steps): PPO {defaults['ppo']:7.1f}, A2D {defaults['a2d']:7.1f} "
           f"env-steps/s, ratio A2D / PPO = {defaults['a2d'] / defaults['ppo']:.2f}")  # fmt: skip
+    if args.repeats > 0:
+        ppo = PPO("MultiInputPolicy", env(("image",)), n_steps=n_steps, seed=0, device="cpu")
+        a2d = A2D("MultiInputPolicy", env(("state", "image")), n_steps=n_steps, seed=0, device="cpu")
+        ratios = interleaved_ratios(a2d, ppo, args.steps, args.warmup, args.repeats)
+        say(f"defaults, alternating windows after {args.warmup} interactions: A2D / PPO {ratios_text(ratios)}")
     if args.passes:
         ppo_passes, a2d_passes = image_passes(ppo), image_passes(a2d)
         say("images per env step through each image network at the defaults, forward only / forward and backward: "
@@ -155,6 +197,11 @@ def main() -> None:
         ratio = hopper["a2d"] / hopper["ppo_view"]
         say(f"control, HopperP (4 frames, VecNormalize, 8 envs x 256 steps): PPO (view) {hopper['ppo_view']:7.1f}, "
             f"A2D {hopper['a2d']:7.1f} env-steps/s, ratio A2D / PPO = {ratio:.2f}")  # fmt: skip
+        if args.repeats > 0:
+            models = {method: zoo_model(method, "control", "HopperP") for method in ("ppo_view", "a2d")}
+            ratios = interleaved_ratios(models["a2d"], models["ppo_view"], args.steps, args.warmup, args.repeats)
+            say(f"control, HopperP, alternating windows after {args.warmup} interactions: A2D / PPO "
+                f"{ratios_text(ratios)}")  # fmt: skip
     if args.scale:
         entry = resolve("gridworld", "TigerDoor", "a2d_image")
         iteration = entry.config.n_envs * entry.hyperparams["n_steps"]
