@@ -404,7 +404,7 @@ class A2DAlgorithm(
             self._last_episode_starts = dones
 
         assert isinstance(new_obs, dict)
-        if self.beta <= 0.0:
+        if self.beta <= 0.0:  # the expert did not act: its quantities, for the whole rollout at once
             self._complete_expert_quantities(rollout_buffer)
         with th.no_grad():
             last_obs = {key: new_obs[key] for key in used_keys}
@@ -454,8 +454,7 @@ class A2DAlgorithm(
         """Step 3 (Algorithm 1, line 12): the AIL step, eq. ``variational:gradient``.
 
         Minimise F(psi) = E_D[KL(pi_theta(.|s) || pi_psi(.|b))] over the imitation buffer for ``imitation_epochs``
-        passes, the expert's labels computed once for the step and detached; then measure F(psi) over D into
-        ``divergence``.
+        passes, the expert's labels computed once and detached; then measure F(psi) over D into ``divergence``.
         """
         self.policy.set_training_mode(True)
         losses = []

@@ -54,11 +54,7 @@ class TraineeProjection(AlgorithmMixin):  # type: ignore[misc,valid-type]
             size = self.imitation_buffer.size()
             for start in range(0, size, batch_size):
                 obs = self.imitation_buffer.observations_at(slice(start, min(start + batch_size, size)))
-                latent, _ = latent_and_value(self.expert, self.policy.expert_observation(obs))
-                # SB3 updates a policy's distribution in place: building it here drops the autograd graph that the
-                # expert's last update left in it (which a deepcopy of the expert cannot copy)
-                self.expert._get_action_dist_from_latent(latent)
-                labels.append(action_distribution_params(self.expert, latent))
+                labels.append(self._expert_params(obs))
         self.policy.set_training_mode(True)
         return th.cat(labels) if labels else None
 
@@ -74,8 +70,15 @@ class TraineeProjection(AlgorithmMixin):  # type: ignore[misc,valid-type]
         if expert_labels is not None:
             return expert_labels[th.as_tensor(indices, device=expert_labels.device)]
         with th.no_grad():
-            latent, _ = latent_and_value(self.expert, self.policy.expert_observation(observations))
-            return action_distribution_params(self.expert, latent)
+            return self._expert_params(observations)
+
+    def _expert_params(self, observations: Any) -> th.Tensor:
+        """The parameters of pi_theta(. | s) on a batch of D's observations (call it without grad). SB3 updates a
+        policy's distribution in place: building it here also drops the autograd graph that the expert's last update
+        left in it (which a deepcopy of the expert cannot copy)."""
+        latent, _ = latent_and_value(self.expert, self.policy.expert_observation(observations))
+        self.expert._get_action_dist_from_latent(latent)
+        return action_distribution_params(self.expert, latent)
 
     def imitation_loss(self, batch: Any) -> th.Tensor:
         """F on a minibatch of D (an :class:`~sb3_a2d.common.asymmetric.type_aliases.ImitationSamples`): the mean
